@@ -92,6 +92,120 @@ end = 1.0
     crate::problem::parse(&text, "bench").expect("the bench problem is valid")
 }
 
+/// Measured memory bandwidth of the machine, STREAM style, on arrays of
+/// 2²⁴ doubles (128 MiB each, far beyond any cache).
+#[derive(Debug, Clone, Copy)]
+pub struct Bandwidth {
+    /// Threads used.
+    pub threads: usize,
+    /// Read-only kernel s += a_i, 8 B per element [bytes/s].
+    pub read: f64,
+    /// Copy a_i = b_i [bytes/s], counted as 24 B per element: the 8 B read,
+    /// and the 8 B written twice (a written cache line is first read:
+    /// write-allocate).
+    pub copy: f64,
+    /// Triad a_i = b_i + s c_i [bytes/s], 32 B per element by the same count.
+    pub triad: f64,
+}
+
+/// Measures [`Bandwidth`] with `threads` threads (best of five passes of
+/// each kernel; the arrays are touched once before timing).
+pub fn memory_bandwidth(threads: usize) -> Bandwidth {
+    use rayon::prelude::*;
+    const N: usize = 1 << 24;
+    const CH: usize = 1 << 16;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    pool.install(|| {
+        let mut a = vec![1.0_f64; N];
+        let b = vec![2.0_f64; N];
+        let c = vec![0.5_f64; N];
+        let best = |f: &mut dyn FnMut()| {
+            (0..5)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let mut sink = 0.0;
+        let t_read = best(&mut || {
+            sink += a
+                .par_chunks(CH)
+                .map(|x| {
+                    // Eight independent sums, so the adds do not wait on
+                    // each other and the loop runs at memory speed.
+                    let mut acc = [0.0; 8];
+                    for w in x.chunks_exact(8) {
+                        for (a, v) in acc.iter_mut().zip(w) {
+                            *a += v;
+                        }
+                    }
+                    acc.iter().sum::<f64>()
+                })
+                .collect::<Vec<_>>()
+                .iter()
+                .sum::<f64>();
+        });
+        let t_copy = best(&mut || {
+            a.par_chunks_mut(CH)
+                .zip(b.par_chunks(CH))
+                .for_each(|(x, y)| x.copy_from_slice(y));
+        });
+        let t_triad = best(&mut || {
+            a.par_chunks_mut(CH)
+                .zip(b.par_chunks(CH).zip(c.par_chunks(CH)))
+                .for_each(|(x, (y, z))| {
+                    for k in 0..x.len() {
+                        x[k] = y[k] + 3.0 * z[k];
+                    }
+                });
+        });
+        std::hint::black_box((sink, &a));
+        let n = N as f64;
+        Bandwidth {
+            threads,
+            read: 8.0 * n / t_read,
+            copy: 24.0 * n / t_copy,
+            triad: 32.0 * n / t_triad,
+        }
+    })
+}
+
+/// The memory traffic of one explicit step [bytes], counted as the
+/// arrays the step streams: reads once, writes twice (write-allocate, as in
+/// [`Bandwidth`]). Gauss or nodal rule, lumped mass, no heat, no cracks:
+///
+/// - the deformation gradients read the shape table (u32 index + ∇N per
+///   entry) and u, and write F and the point output per point (plus the
+///   history, read and written);
+/// - the gather reads the transpose (u32 point + w∇N per entry) and P of
+///   every point, and writes f_int;
+/// - the three particle passes of the step read/write 30 doubles per
+///   particle (a, v, vⁿ, f_ext, f_int, their previous values, m, u, u_prev).
+///
+/// Random access to u and to the point outputs is assumed to hit the cache
+/// (each is reused by ~12 neighbours), so this is a lower bound.
+pub fn step_traffic(model: &crate::model::Model) -> f64 {
+    let points = model.rule.len() as f64;
+    let entries = model.rule.shapes.index.len() as f64;
+    let tr = model.transpose.point.len() as f64;
+    let n = model.n() as f64;
+    let hl = model.material.history_len() as f64;
+    let out = std::mem::size_of::<crate::material::PointOutput>() as f64;
+    let gradients = entries * 20.0 + n * 16.0 + points * (2.0 * (out + 32.0) + 3.0 * hl * 8.0);
+    let gather = tr * 20.0 + points * 32.0 + n * 2.0 * 16.0;
+    // pass 1: reads v, f_ext, f_int, m (56 B), writes a, v, vⁿ (48 B);
+    // balance pass: reads vⁿ, v, u, u_prev, f_int, f_int_prev, f_ext,
+    // f_ext_prev, m (136 B), writes vⁿ (16 B); update: reads u, v (32 B),
+    // writes u, u_prev (32 B).
+    let passes = n * ((56.0 + 2.0 * 48.0) + (136.0 + 2.0 * 16.0) + (32.0 + 2.0 * 32.0));
+    gradients + gather + passes
+}
+
 /// Times the explicit step at the given particle counts and thread counts,
 /// for the given integration schemes and mass matrices, and prints a
 /// Markdown table: the best of three runs of `steps` steps after three
@@ -103,8 +217,22 @@ pub fn explicit_step(
     schemes: &[ps::Integration],
     masses: &[ps::MassKind],
 ) -> Result<(), crate::Error> {
-    println!("| particles | integration | mass | threads | points | neighbours/point | set-up [s] | bytes/particle | ns per particle-step | ns per point-step |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("Memory bandwidth (STREAM-style, 128 MiB arrays, best of 5; writes counted twice):\n");
+    println!("| threads | read [GB/s] | copy [GB/s] | triad [GB/s] |");
+    println!("|---|---|---|---|");
+    let bandwidth: Vec<Bandwidth> = threads.iter().map(|&t| memory_bandwidth(t)).collect();
+    for b in &bandwidth {
+        println!(
+            "| {} | {:.1} | {:.1} | {:.1} |",
+            b.threads,
+            b.read / 1e9,
+            b.copy / 1e9,
+            b.triad / 1e9
+        );
+    }
+    println!();
+    println!("| particles | integration | mass | threads | points | neighbours/point | set-up [s] | bytes/particle | ns per particle-step | ns per point-step | traffic [B/particle-step] | bandwidth bound [ns/particle-step] | of the bound |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for &n in particles {
         let spacing = 0.1 / (n as f64).sqrt();
         for &integration in schemes {
@@ -115,7 +243,8 @@ pub fn explicit_step(
                 let setup = t0.elapsed().as_secs_f64();
                 let mut solver = Explicit::new(model, info.dt, 1e9)
                     .map_err(|e| crate::run::RunError::Numerical(e, "bench".into()))?;
-                for &t in threads {
+                let traffic = step_traffic(&solver.model) / info.particles as f64;
+                for (&t, bw) in threads.iter().zip(&bandwidth) {
                     let pool = rayon::ThreadPoolBuilder::new()
                         .num_threads(t)
                         .build()
@@ -136,8 +265,10 @@ pub fn explicit_step(
                     });
                     let per = secs * 1e9 / (steps as f64 * info.particles as f64);
                     let per_pt = secs * 1e9 / (steps as f64 * info.integration_points as f64);
+                    // The bound: the traffic at the copy kernel's rate.
+                    let bound = traffic / bw.copy * 1e9;
                     println!(
-                        "| {} | {:?} | {:?} | {} | {} | {:.1} | {:.2} | {:.0} | {:.1} | {:.1} |",
+                        "| {} | {:?} | {:?} | {} | {} | {:.1} | {:.2} | {:.0} | {:.1} | {:.1} | {:.0} | {:.1} | {:.2} |",
                         info.particles,
                         integration,
                         mass,
@@ -147,7 +278,10 @@ pub fn explicit_step(
                         setup,
                         info.memory_bytes as f64 / info.particles as f64,
                         per,
-                        per_pt
+                        per_pt,
+                        traffic,
+                        bound,
+                        bound / per
                     );
                 }
             }

@@ -166,6 +166,7 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                         set: Vec::new(),
                         vary: v,
                         jobs: 1,
+                        failures: cpm::study::Failures::Stop,
                     },
                     file.clone(),
                 )
@@ -183,17 +184,19 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                     .map(|v| v.key.as_str())
                     .collect::<Vec<_>>()
                     .join(" | ")
-                    + " | wall [s] | particles | steps | quantity | error"
+                    + " | wall [s] | particles | steps | quantity | error | max energy excess | outcome"
             );
             for r in &rows {
                 println!(
-                    "{} | {:.3} | {} | {} | {:.6e} | {:.3e}",
+                    "{} | {:.3} | {} | {} | {:.6e} | {:.3e} | {:.2e} | {}",
                     r.values.join(" | "),
                     r.wall_seconds,
                     r.particles,
                     r.steps,
                     r.quantity,
-                    r.error
+                    r.error,
+                    r.max_energy_excess,
+                    r.outcome
                 );
             }
             if !quiet {

@@ -76,6 +76,23 @@ pub struct Study {
     /// so their wall times are comparable.
     #[serde(default = "one")]
     pub jobs: usize,
+    /// What a failed run does: `"stop"` (the default) ends the study with
+    /// its message; `"record"` (a stability map) writes its outcome (the
+    /// cause of a stop, or why the input was refused) in the row and goes
+    /// on.
+    #[serde(default)]
+    pub failures: Failures,
+}
+
+/// [`Study::failures`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Failures {
+    /// A failed run ends the study.
+    #[default]
+    Stop,
+    /// A failed run is a row with its outcome.
+    Record,
 }
 
 fn one() -> usize {
@@ -149,6 +166,11 @@ pub struct StudyRow {
     pub quantity: f64,
     /// Its error against the reference.
     pub error: f64,
+    /// `completed`, `stopped: <cause>` (exit 3, numerical failure) or
+    /// `refused: <message>` (exit 2, bad input).
+    pub outcome: String,
+    /// The run's largest energy excess (summary.json; NaN when absent).
+    pub max_energy_excess: f64,
 }
 
 /// Reads a study file.
@@ -242,7 +264,8 @@ pub fn run(
     let points = grid(&study.vary);
     let jobs = jobs.unwrap_or(study.jobs).max(1);
     let next = AtomicUsize::new(0);
-    type Outcome = Result<(f64, serde_json::Value, serde_json::Value), StudyError>;
+    /// (wall time, summary.json, timing.json, outcome) of one run.
+    type Outcome = Result<(f64, serde_json::Value, serde_json::Value, String), StudyError>;
     let results: Mutex<Vec<Option<Outcome>>> =
         Mutex::new((0..points.len()).map(|_| None).collect());
     std::thread::scope(|s| {
@@ -271,27 +294,63 @@ pub fn run(
                     cmd.arg("--set").arg(x);
                 }
                 let t0 = std::time::Instant::now();
+                let read = |name: &str| {
+                    std::fs::read_to_string(dir.join(name))
+                        .ok()
+                        .and_then(|t| serde_json::from_str(&t).ok())
+                        .unwrap_or(serde_json::Value::Null)
+                };
                 let outcome = match cmd.output() {
                     Err(e) => Err(StudyError::Run {
                         index: k,
                         set: sets.clone(),
                         message: e.to_string(),
                     }),
-                    Ok(o) if !o.status.success() => Err(StudyError::Run {
-                        index: k,
-                        set: sets.clone(),
-                        message: String::from_utf8_lossy(&o.stderr).into_owned(),
-                    }),
-                    Ok(_) => {
-                        let wall = t0.elapsed().as_secs_f64();
-                        let read = |name: &str| {
-                            std::fs::read_to_string(dir.join(name))
-                                .ok()
-                                .and_then(|t| serde_json::from_str(&t).ok())
-                                .unwrap_or(serde_json::Value::Null)
+                    Ok(o) if !o.status.success() => {
+                        let message = String::from_utf8_lossy(&o.stderr).into_owned();
+                        let kind = match o.status.code() {
+                            Some(2) => Some("refused"),
+                            Some(3) => Some("stopped"),
+                            _ => None,
                         };
-                        Ok((wall, read("summary.json"), read("timing.json")))
+                        match (study.failures, kind) {
+                            (Failures::Record, Some(kind)) => {
+                                let cause = message
+                                    .lines()
+                                    .rfind(|l| l.contains("error"))
+                                    .unwrap_or("")
+                                    .trim()
+                                    .trim_start_matches("cpm: error: ")
+                                    .to_string();
+                                // A stopped run wrote its summary (status
+                                // "failed", the last good state); a refused
+                                // one wrote nothing, and the folder may hold
+                                // an older run's files.
+                                let (summary, timing) = if kind == "stopped" {
+                                    (read("summary.json"), read("timing.json"))
+                                } else {
+                                    (serde_json::Value::Null, serde_json::Value::Null)
+                                };
+                                Ok((
+                                    t0.elapsed().as_secs_f64(),
+                                    summary,
+                                    timing,
+                                    format!("{kind}: {cause}"),
+                                ))
+                            }
+                            _ => Err(StudyError::Run {
+                                index: k,
+                                set: sets.clone(),
+                                message,
+                            }),
+                        }
                     }
+                    Ok(_) => Ok((
+                        t0.elapsed().as_secs_f64(),
+                        read("summary.json"),
+                        read("timing.json"),
+                        "completed".to_string(),
+                    )),
                 };
                 if let Ok(mut r) = results.lock() {
                     r[k] = Some(outcome);
@@ -301,21 +360,26 @@ pub fn run(
     });
     let results = results.into_inner().unwrap_or_default();
     let mut rows = Vec::new();
-    let mut quantities = Vec::new();
     for (k, r) in results.into_iter().enumerate() {
-        let (wall, summary, timing) = r.unwrap_or_else(|| {
+        let (wall, summary, timing, outcome) = r.unwrap_or_else(|| {
             Err(StudyError::Run {
                 index: k,
                 set: Vec::new(),
                 message: "not run".into(),
             })
         })?;
-        let q = lookup(&summary, &study.quantity).ok_or_else(|| StudyError::Run {
-            index: k,
-            set: points[k].clone(),
-            message: format!("summary.json has no number at `{}`", study.quantity),
-        })?;
-        quantities.push(q);
+        let completed = outcome == "completed";
+        let q = match lookup(&summary, &study.quantity) {
+            Some(q) => q,
+            None if !completed => f64::NAN,
+            None => {
+                return Err(StudyError::Run {
+                    index: k,
+                    set: points[k].clone(),
+                    message: format!("summary.json has no number at `{}`", study.quantity),
+                })
+            }
+        };
         rows.push(StudyRow {
             values: points[k].clone(),
             wall_seconds: wall,
@@ -327,11 +391,18 @@ pub fn run(
             steps: summary["steps"].as_u64().unwrap_or(0),
             quantity: q,
             error: f64::NAN,
+            outcome,
+            max_energy_excess: summary["max_energy_excess"].as_f64().unwrap_or(f64::NAN),
         });
     }
+    // "last": the last completed run (a map's last run may have stopped).
     let reference = match study.reference {
         Reference::Value(v) => v,
-        Reference::Named(_) => *quantities.last().unwrap_or(&f64::NAN),
+        Reference::Named(_) => rows
+            .iter()
+            .rev()
+            .find(|r| r.outcome == "completed")
+            .map_or(f64::NAN, |r| r.quantity),
     };
     let scale = (reference - study.offset).abs();
     for r in rows.iter_mut() {
@@ -348,21 +419,23 @@ fn write_results(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(), Stu
         csv.push(',');
     }
     csv.push_str(
-        "wall_seconds,peak_rss_mb,particles,steps,particle_steps_per_second,quantity,error\n",
+        "wall_seconds,peak_rss_mb,particles,steps,particle_steps_per_second,quantity,error,max_energy_excess,outcome\n",
     );
     for r in rows {
         for v in &r.values {
             csv.push_str(&format!("\"{}\",", v.replace('"', "")));
         }
         csv.push_str(&format!(
-            "{:.4},{:.1},{},{},{:.4e},{:.10e},{:.4e}\n",
+            "{:.4},{:.1},{},{},{:.4e},{:.10e},{:.4e},{:.3e},\"{}\"\n",
             r.wall_seconds,
             r.peak_rss_bytes as f64 / 1048576.0,
             r.particles,
             r.steps,
             (r.particles * r.steps) as f64 / r.wall_seconds.max(1e-9),
             r.quantity,
-            r.error
+            r.error,
+            r.max_energy_excess,
+            r.outcome.replace('"', "'")
         ));
     }
     crate::output::atomic_write(&out.join("study.csv"), csv.as_bytes())

@@ -360,7 +360,8 @@ fn study_runs_the_grid_and_writes_csv_and_charts() {
     assert!(rows[0].starts_with("particles.spacing,wall_seconds"));
     // The last run is the reference: its error is exactly zero; the
     // coarser one's is positive.
-    let err_of = |r: &str| r.rsplit(',').next().unwrap().parse::<f64>().unwrap();
+    let col = rows[0].split(',').position(|c| c == "error").unwrap();
+    let err_of = |r: &str| r.split(',').nth(col).unwrap().parse::<f64>().unwrap();
     assert_eq!(err_of(rows[2]), 0.0);
     assert!(err_of(rows[1]) > 0.0);
     for png in ["error.png", "cost.png"] {
@@ -401,6 +402,51 @@ fn study_runs_the_grid_and_writes_csv_and_charts() {
         err.contains("heat.rtol=2.0") && err.contains("must be in (0, 1)"),
         "{err}"
     );
+}
+
+/// A stability-map study (`failures = "record"`): a run that stops
+/// (exit 3) and one whose input is refused (exit 2) become rows with their
+/// causes, the study goes on and succeeds, and the error column holds the
+/// quantity of the completed runs only.
+#[test]
+fn a_stability_map_study_records_stops_and_refusals() {
+    let dir = scratch("study_map");
+    let problem = root().join("problems/elastic_wave_strip.toml");
+    let out = dir.join("out");
+    let file = dir.join("map.toml");
+    std::fs::write(
+        &file,
+        format!(
+            "[study]\nproblem = \"{}\"\nquantity = \"max_energy_excess\"\nreference = 0.0\noffset = -1.0\nout = \"{}\"\nfailures = \"record\"\n[[study.vary]]\nkey = \"time.safety\"\nvalues = [0.8, 1.5, -1.0]\n",
+            problem.display(),
+            out.display()
+        ),
+    )
+    .unwrap();
+    let (code, stdout, err) = cpm(&["study", file.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(stdout.lines().count(), 4, "{stdout}");
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    assert!(rows[0].ends_with(",max_energy_excess,outcome"), "{csv}");
+    assert!(rows[1].ends_with(",\"completed\""), "{csv}");
+    assert!(
+        rows[2].contains("\"stopped: numerical failure at step")
+            && rows[2].contains("energy blow-up"),
+        "{csv}"
+    );
+    assert!(
+        rows[3].contains("\"refused: ") && rows[3].contains("time.safety"),
+        "{csv}"
+    );
+    // The completed run's error is its energy excess (reference 0, offset
+    // −1), below the scene's tolerance; the refused run has none.
+    let col = rows[0].split(',').position(|c| c == "error").unwrap();
+    let err_of = |r: &str| r.split(',').nth(col).unwrap().parse::<f64>().unwrap();
+    let e = err_of(rows[1]);
+    assert!(e > 0.0 && e < 0.05, "{csv}");
+    assert!(err_of(rows[3]).is_nan(), "{csv}");
 }
 
 /// The crack outputs of a run with growth (the Kalthoff scene at 2 mm, to

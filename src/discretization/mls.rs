@@ -168,7 +168,7 @@ impl ShapeTable {
     }
 
     /// Displacement gradient H = Σ d_I ⊗ ∇N_I at row g, row-major [H11, H12, H21, H22].
-    #[inline]
+    #[inline(always)]
     pub fn gradient(&self, g: usize, d: &[[f64; 2]]) -> [f64; 4] {
         let mut h = [0.0; 4];
         for e in self.range(g) {

@@ -24,6 +24,9 @@ pub struct NeoHookean {
 }
 
 impl Material for NeoHookean {
+    fn dissipates(&self) -> bool {
+        false
+    }
     fn density(&self) -> f64 {
         self.density
     }
@@ -46,7 +49,7 @@ impl Material for NeoHookean {
         }
         let lnj = j.ln();
         // F⁻ᵀ = (1/J) [F22, −F21; −F12, F11]
-        let fit = [f[3] / j, -f[2] / j, -f[1] / j, f[0] / j];
+        let fit = inverse_transpose(&f, j);
         let (l, mu) = (self.lambda, self.mu);
         let p = [
             mu * (f[0] - fit[0]) + l * lnj * fit[0],
@@ -78,7 +81,7 @@ impl Material for NeoHookean {
         let f = input.f;
         let j = det2(&f);
         let lnj = j.ln();
-        let fit = [f[3] / j, -f[2] / j, -f[1] / j, f[0] / j];
+        let fit = inverse_transpose(&f, j);
         let (l, mu) = (self.lambda, self.mu);
         let mut a = [[0.0; 4]; 4];
         for i in 0..2 {
@@ -95,6 +98,13 @@ impl Material for NeoHookean {
         }
         Ok((out, a))
     }
+}
+
+/// F⁻ᵀ = (1/J) [F22, −F21; −F12, F11] of the in-plane block (one division).
+#[inline]
+fn inverse_transpose(f: &[f64; 4], j: f64) -> [f64; 4] {
+    let r = 1.0 / j;
+    [f[3] * r, -f[2] * r, -f[1] * r, f[0] * r]
 }
 
 /// Saint Venant–Kirchhoff solid (linear in the Green–Lagrange strain).
@@ -127,6 +137,9 @@ pub fn green_lagrange(f: &[f64; 4]) -> [f64; 4] {
 }
 
 impl Material for SaintVenantKirchhoff {
+    fn dissipates(&self) -> bool {
+        false
+    }
     fn density(&self) -> f64 {
         self.density
     }

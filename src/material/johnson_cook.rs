@@ -249,20 +249,32 @@ impl JohnsonCookFlow {
     /// σ_y and its one-sided partial derivatives.
     pub fn evaluate(&self, eqps: f64, rate: f64, t: f64) -> FlowStress {
         let e = eqps.max(0.0);
-        let hard = self.a + self.b * e.powf(self.n);
-        let d_hard = self.n * self.b * e.max(EQPS_FLOOR).powf(self.n - 1.0);
+        // One power serves both: εⁿ⁻¹ = εⁿ/ε (above the floor, where the
+        // slope is read at the floor instead).
+        let en = e.powf(self.n);
+        let hard = self.a + self.b * en;
+        let d_hard = if e > EQPS_FLOOR {
+            self.n * self.b * en / e
+        } else {
+            self.n * self.b * EQPS_FLOOR.powf(self.n - 1.0)
+        };
         let x = rate / self.ref_rate;
         let (rf, d_rf) = if x > 1.0 {
             (1.0 + self.c * x.ln(), self.c / rate)
         } else {
             (1.0, 0.0)
         };
-        let th = self.thermal_factor(t);
+        // 1 − T*ᵐ and its slope −m T*ᵐ⁻¹/(T_melt − T_room), with
+        // T*ᵐ⁻¹ = T*ᵐ/T* inside (0, 1) (one power for both).
         let ts = (t - self.t_room) / (self.t_melt - self.t_room);
-        let d_th = if ts > 0.0 && ts < 1.0 {
-            -self.m * ts.powf(self.m - 1.0) / (self.t_melt - self.t_room)
+        let (th, d_th) = if ts > 0.0 && ts < 1.0 {
+            let tm = ts.powf(self.m);
+            (1.0 - tm, -self.m * tm / ts / (self.t_melt - self.t_room))
+        } else if ts <= 0.0 {
+            (1.0, 0.0)
         } else {
-            0.0
+            // At or above the melting point (and NaN, which propagates).
+            (self.thermal_factor(t), 0.0)
         };
         FlowStress {
             value: hard * rf * th,

@@ -116,6 +116,11 @@ pub trait Material: Send + Sync + std::fmt::Debug {
     fn history_len(&self) -> usize {
         0
     }
+    /// False when [`Material::update`] never reports plastic work (elastic
+    /// models): the explicit step then skips the plastic-work sum.
+    fn dissipates(&self) -> bool {
+        true
+    }
     /// Initial history values.
     fn init_history(&self, _history: &mut [f64]) {}
     /// Stress update from F (and the previous history).
@@ -245,7 +250,7 @@ pub fn transpose2(a: &Tensor2) -> Tensor2 {
 /// Cauchy stress σ = P Fᵀ / J.
 #[inline]
 pub fn cauchy_from_pk1(p: &Tensor2, f: &Tensor2) -> Tensor2 {
-    let j = det2(f);
+    let r = 1.0 / det2(f);
     let s = mul2(p, &transpose2(f));
-    [s[0] / j, s[1] / j, s[2] / j, s[3] / j]
+    [s[0] * r, s[1] * r, s[2] * r, s[3] * r]
 }

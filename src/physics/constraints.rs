@@ -86,6 +86,10 @@ pub struct Constraints {
     lambda: Vec<f64>,
     /// Bᵀλ scratch.
     btl: Vec<[f64; 2]>,
+    /// The particles any row touches (sorted, unique): Bᵀλ and the
+    /// reaction impulse vanish elsewhere, so with a lumped mass the
+    /// projection only visits these.
+    touched: Vec<u32>,
 }
 
 /// Rows dropped because they repeated a direction already constrained at the same particle.
@@ -135,12 +139,16 @@ impl Constraints {
             .collect();
         let n = mass.n();
         let nc = rows.len();
+        let mut touched: Vec<u32> = entries.iter().flatten().map(|&(i, _)| i).collect();
+        touched.sort_unstable();
+        touched.dedup();
         let mut c = Constraints {
             rows,
             entries,
             schur: None,
             lambda: vec![0.0; nc],
             btl: vec![[0.0; 2]; n],
+            touched,
         };
         if nc > 0 {
             // S = B M⁻¹ Bᵀ, column j = B M⁻¹ (row j of B)ᵀ. M = M_s ⊗ I₂, so
@@ -238,25 +246,56 @@ impl Constraints {
         mass: &mut Mass,
         impulse: &mut [[f64; 2]],
     ) {
-        impulse.iter_mut().for_each(|x| *x = [0.0; 2]);
+        // The impulse is zero outside the touched particles (it starts zero
+        // and only they are ever written).
+        for &i in &self.touched {
+            impulse[i as usize] = [0.0; 2];
+        }
         let Some(schur) = &self.schur else { return };
         for r in 0..self.rows.len() {
             self.lambda[r] = self.apply_row(r, v) - self.rows[r].value * self.rows[r].profile.at(t);
         }
         schur.solve_in_place(&mut self.lambda);
         let mut btl = std::mem::take(&mut self.btl);
-        btl.iter_mut().for_each(|x| *x = [0.0; 2]);
-        for r in 0..self.rows.len() {
-            self.add_bt_row(r, self.lambda[r], &mut btl);
-        }
-        for (i, b) in btl.iter().enumerate() {
-            impulse[i] = [-b[0], -b[1]];
-        }
-        mass.solve_in_place(&mut btl);
-        for (x, b) in v.iter_mut().zip(btl.iter()) {
-            x[0] -= b[0];
-            x[1] -= b[1];
+        match mass {
+            // M⁻¹ Bᵀλ stays on the touched particles: visit only those.
+            Mass::Lumped { m } => {
+                for &i in &self.touched {
+                    btl[i as usize] = [0.0; 2];
+                }
+                for r in 0..self.rows.len() {
+                    self.add_bt_row(r, self.lambda[r], &mut btl);
+                }
+                for &i in &self.touched {
+                    let i = i as usize;
+                    let b = btl[i];
+                    impulse[i] = [-b[0], -b[1]];
+                    v[i][0] -= b[0] / m[i];
+                    v[i][1] -= b[1] / m[i];
+                }
+            }
+            Mass::Consistent { .. } => {
+                btl.iter_mut().for_each(|x| *x = [0.0; 2]);
+                for r in 0..self.rows.len() {
+                    self.add_bt_row(r, self.lambda[r], &mut btl);
+                }
+                for &i in &self.touched {
+                    let b = btl[i as usize];
+                    impulse[i as usize] = [-b[0], -b[1]];
+                }
+                mass.solve_in_place(&mut btl);
+                for (x, b) in v.iter_mut().zip(btl.iter()) {
+                    x[0] -= b[0];
+                    x[1] -= b[1];
+                }
+            }
         }
         self.btl = btl;
+    }
+
+    /// The particles the constraint rows touch (sorted): the reaction
+    /// impulse of [`Constraints::project`] is zero elsewhere.
+    pub fn touched(&self) -> &[u32] {
+        &self.touched
     }
 }

@@ -31,7 +31,9 @@ mod cracking;
 use crate::model::Model;
 use crate::physics::constraints::ramp;
 use crate::physics::momentum::{internal_force, Enrichment, PointFailure, PointStates};
+use crate::solver::mass::Mass;
 use crate::time::heat::{Adiabatic, Diffusive, Thermal};
+use rayon::prelude::*;
 
 /// The temperature state a model starts with.
 pub fn initial_thermal(model: &Model, t0: f64) -> Result<Thermal, FailureCause> {
@@ -203,6 +205,12 @@ impl CrackState {
     }
 }
 
+/// Particles per chunk of the step's parallel passes. The balance sums are
+/// formed per chunk and the chunks added in index order, so they do not
+/// depend on the number of threads (1024 particles, 16 KiB per array: a
+/// chunk's working set stays in L2).
+const CHUNK: usize = 1024;
+
 /// Solver state and workspaces (allocated once).
 #[derive(Debug)]
 pub struct Explicit {
@@ -264,6 +272,8 @@ pub struct Explicit {
     scratch: Vec<[f64; 2]>,
     hist_old: Vec<f64>,
     hist_new: Vec<f64>,
+    /// Partial sums of the balance, one per chunk of [`CHUNK`] particles.
+    partials: Vec<[f64; 3]>,
 }
 
 impl Explicit {
@@ -382,6 +392,7 @@ impl Explicit {
             scratch: vec![[0.0; 2]; n],
             hist_new: hist_old.clone(),
             hist_old,
+            partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
             model,
         };
         let k0 = s.model.mass.kinetic_energy(&s.v, &mut s.scratch);
@@ -434,7 +445,10 @@ impl Explicit {
                 &mut self.crack_state.f,
             );
         }
-        self.f_ext.iter_mut().for_each(|x| *x = [0.0; 2]);
+        // Without loads f_ext stays zero: no pass over it.
+        if !m.tractions.is_empty() || m.impactor.is_some() {
+            self.f_ext.iter_mut().for_each(|x| *x = [0.0; 2]);
+        }
         for load in &m.tractions {
             let r = ramp(self.time, load.ramp);
             for &(i, f) in &load.force {
@@ -453,15 +467,40 @@ impl Explicit {
     pub fn step(&mut self) -> Result<(), NumericalFailure> {
         let n = self.step;
         let dtn = if n == 0 { 0.5 * self.dt } else { self.dt };
-        for ((a, fe), fi) in self.acc.iter_mut().zip(&self.f_ext).zip(&self.f_int) {
-            *a = [fe[0] - fi[0], fe[1] - fi[1]];
-        }
-        self.model.mass.solve_in_place(&mut self.acc);
-        // v_now keeps v^{n−½} for the average; v becomes v*.
-        self.v_now.copy_from_slice(&self.v);
-        for (v, a) in self.v.iter_mut().zip(&self.acc) {
-            v[0] += dtn * a[0];
-            v[1] += dtn * a[1];
+        // a = M⁻¹ (f_ext − f_int); v_now keeps v^{n−½} for the average; v
+        // becomes v* = v^{n−½} + Δt a. With a lumped mass this is one
+        // parallel pass (element-wise, so independent of the thread count).
+        match &self.model.mass {
+            Mass::Lumped { m } => (
+                self.acc.par_chunks_mut(CHUNK),
+                self.v.par_chunks_mut(CHUNK),
+                self.v_now.par_chunks_mut(CHUNK),
+                self.f_ext.par_chunks(CHUNK),
+                self.f_int.par_chunks(CHUNK),
+                m.par_chunks(CHUNK),
+            )
+                .into_par_iter()
+                .for_each(|(a, v, vn, fe, fi, m)| {
+                    for k in 0..a.len() {
+                        a[k] = [fe[k][0] - fi[k][0], fe[k][1] - fi[k][1]];
+                        a[k][0] /= m[k];
+                        a[k][1] /= m[k];
+                        vn[k] = v[k];
+                        v[k][0] += dtn * a[k][0];
+                        v[k][1] += dtn * a[k][1];
+                    }
+                }),
+            Mass::Consistent { .. } => {
+                for ((a, fe), fi) in self.acc.iter_mut().zip(&self.f_ext).zip(&self.f_int) {
+                    *a = [fe[0] - fi[0], fe[1] - fi[1]];
+                }
+                self.model.mass.solve_in_place(&mut self.acc);
+                self.v_now.copy_from_slice(&self.v);
+                for (v, a) in self.v.iter_mut().zip(&self.acc) {
+                    v[0] += dtn * a[0];
+                    v[1] += dtn * a[1];
+                }
+            }
         }
         let t_half = self.time + 0.5 * self.dt;
         self.model.constraints.project(
@@ -527,30 +566,61 @@ impl Explicit {
             st.v += dtn * st.force / imp.mass;
             st.v_now = 0.5 * (v_old + st.v);
         }
-        // vⁿ = ½ (v^{n−½} + v^{n+½}) (v⁰ itself at n = 0) and the work of the
-        // reaction impulse c = M Δv_constraint over this step: c · vⁿ.
-        for (vn, v) in self.v_now.iter_mut().zip(&self.v) {
-            *vn = [0.5 * (vn[0] + v[0]), 0.5 * (vn[1] + v[1])];
-        }
-        let reaction_work: f64 = self
-            .impulse
+        // vⁿ = ½ (v^{n−½} + v^{n+½}) (v⁰ itself at n = 0), and in the same
+        // parallel pass the work increments of the balance: Δu·(f_int^{n−1} +
+        // f_int^n), Δu·(f_ext^{n−1} + f_ext^n) and, with a lumped mass,
+        // Σ m |vⁿ|². Each chunk of CHUNK particles sums in its own order and
+        // the chunks are added in index order: the sums do not depend on the
+        // thread count.
+        let lumped = match &self.model.mass {
+            Mass::Lumped { m } => Some(m.as_slice()),
+            Mass::Consistent { .. } => None,
+        };
+        (
+            self.v_now.par_chunks_mut(CHUNK),
+            self.v.par_chunks(CHUNK),
+            self.u.par_chunks(CHUNK),
+            self.u_prev.par_chunks(CHUNK),
+            self.f_int.par_chunks(CHUNK),
+            self.f_int_prev.par_chunks(CHUNK),
+            self.f_ext.par_chunks(CHUNK),
+            self.f_ext_prev.par_chunks(CHUNK),
+            self.partials.par_iter_mut(),
+        )
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, (vn, v, u, up, fi, fip, fe, fep, part))| {
+                let mut s = [0.0; 3];
+                for k in 0..vn.len() {
+                    vn[k] = [0.5 * (vn[k][0] + v[k][0]), 0.5 * (vn[k][1] + v[k][1])];
+                    let du = [u[k][0] - up[k][0], u[k][1] - up[k][1]];
+                    s[0] += du[0] * (fip[k][0] + fi[k][0]) + du[1] * (fip[k][1] + fi[k][1]);
+                    s[1] += du[0] * (fep[k][0] + fe[k][0]) + du[1] * (fep[k][1] + fe[k][1]);
+                    if let Some(m) = lumped {
+                        s[2] += m[c * CHUNK + k] * (vn[k][0] * vn[k][0] + vn[k][1] * vn[k][1]);
+                    }
+                }
+                *part = s;
+            });
+        let sums = self
+            .partials
             .iter()
-            .zip(&self.v_now)
-            .map(|(c, v)| c[0] * v[0] + c[1] * v[1])
+            .fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
+        // The work of the reaction impulse c = M Δv_constraint over this
+        // step, c · vⁿ (c is zero off the constrained particles).
+        let reaction_work: f64 = self
+            .model
+            .constraints
+            .touched()
+            .iter()
+            .map(|&i| {
+                let (c, v) = (self.impulse[i as usize], self.v_now[i as usize]);
+                c[0] * v[0] + c[1] * v[1]
+            })
             .sum();
         if n > 0 {
-            let mut wi = 0.0;
-            let mut we = 0.0;
-            for i in 0..self.u.len() {
-                let du = [
-                    self.u[i][0] - self.u_prev[i][0],
-                    self.u[i][1] - self.u_prev[i][1],
-                ];
-                wi += du[0] * (self.f_int_prev[i][0] + self.f_int[i][0])
-                    + du[1] * (self.f_int_prev[i][1] + self.f_int[i][1]);
-                we += du[0] * (self.f_ext_prev[i][0] + self.f_ext[i][0])
-                    + du[1] * (self.f_ext_prev[i][1] + self.f_ext[i][1]);
-            }
+            let mut wi = sums[0];
+            let we = sums[1];
             let cs = &self.crack_state;
             for c in 0..cs.q.len() {
                 let dq = [cs.q[c][0] - cs.q_prev[c][0], cs.q[c][1] - cs.q_prev[c][1]];
@@ -560,10 +630,14 @@ impl Explicit {
             self.energies.internal += 0.5 * wi;
             self.traction_work += 0.5 * we;
             self.energies.external = self.traction_work + self.reaction_work + 0.5 * reaction_work;
-            self.energies.kinetic = self
-                .model
-                .mass
-                .kinetic_energy(&self.v_now, &mut self.scratch)
+            let kinetic = match lumped {
+                Some(_) => 0.5 * sums[2],
+                None => self
+                    .model
+                    .mass
+                    .kinetic_energy(&self.v_now, &mut self.scratch),
+            };
+            self.energies.kinetic = kinetic
                 + self.model.cracks.as_ref().map_or(0.0, |set| {
                     0.5 * set
                         .mass
@@ -573,25 +647,25 @@ impl Explicit {
                         .sum::<f64>()
                 });
             self.energies.time = self.time;
-            if std::env::var("CPM_DEBUG_ENERGY").is_ok() {
-                eprintln!(
-                    "n={n} K={:.6e} Wi={:.6e} We={:.6e} bal={:.3e}",
-                    self.energies.kinetic,
-                    self.energies.internal,
-                    self.energies.external,
-                    self.energies.balance()
-                );
-            }
             self.check_energy()?;
         }
         self.reaction_work += reaction_work;
         std::mem::swap(&mut self.f_ext_prev, &mut self.f_ext);
         std::mem::swap(&mut self.f_int_prev, &mut self.f_int);
-        self.u_prev.copy_from_slice(&self.u);
-        for (u, v) in self.u.iter_mut().zip(&self.v) {
-            u[0] += self.dt * v[0];
-            u[1] += self.dt * v[1];
-        }
+        let dt = self.dt;
+        (
+            self.u.par_chunks_mut(CHUNK),
+            self.u_prev.par_chunks_mut(CHUNK),
+            self.v.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .for_each(|(u, up, v)| {
+                up.copy_from_slice(u);
+                for (u, v) in u.iter_mut().zip(v) {
+                    u[0] += dt * v[0];
+                    u[1] += dt * v[1];
+                }
+            });
         {
             let cs = &mut self.crack_state;
             std::mem::swap(&mut cs.f_prev, &mut cs.f);
@@ -671,13 +745,15 @@ impl Explicit {
     /// Plastic work of the step just evaluated, and its heating.
     fn heat(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
-        self.plastic_work += self
-            .points
-            .out
-            .iter()
-            .zip(&m.rule.weights)
-            .map(|(o, w)| w * o.plastic_work)
-            .sum::<f64>();
+        if m.material.dissipates() {
+            self.plastic_work += self
+                .points
+                .out
+                .iter()
+                .zip(&m.rule.weights)
+                .map(|(o, w)| w * o.plastic_work)
+                .sum::<f64>();
+        }
         self.thermal
             .after_step(&m.rule, &m.transpose, &self.points.out, self.time)
             .map_err(|e| NumericalFailure {
