@@ -125,6 +125,13 @@ pub struct RunReport {
     pub max_energy_excess: f64,
     /// Final (K + W_int − W_ext − K⁰) / input.
     pub final_balance: f64,
+    /// The explicit step at the end of the run [s]: `scene.dt`, or with
+    /// `time.adaptive` the smallest step the control chose (the cut of the
+    /// last step onto the end time aside).
+    pub dt_final: f64,
+    /// Smallest in-plane principal stretch seen by the adaptive step (1
+    /// when `time.adaptive` is off).
+    pub min_stretch: f64,
     /// Wall time of the set-up [s].
     pub setup_seconds: f64,
     /// Wall time of the time loop [s].
@@ -894,6 +901,22 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
     } else {
         info.steps
     };
+    if p.time.adaptive {
+        solver.set_adaptive(crate::time::central_difference::AdaptiveStep {
+            dt_critical: info.dt_critical,
+            safety: p.time.safety,
+            end: p.time.end,
+        });
+    }
+    // A fixed step runs its step count; an adaptive one runs to the end time
+    // (its last step is cut to land on it).
+    let finished = |s: &Explicit| {
+        if s.is_adaptive() && explicit_steps > 0 {
+            s.time >= p.time.end * (1.0 - 1e-12)
+        } else {
+            s.step >= explicit_steps
+        }
+    };
     let mut heat_csv = match (&solver.model.heat, opts.restart) {
         (None, _) => None,
         (Some(_), false) => Some(CsvSeries::create(&out.join("heat.csv"), &HEAT_COLUMNS)?),
@@ -904,7 +927,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
             d.heat_len,
         )?),
     };
-    while solver.step < explicit_steps {
+    while !finished(&solver) {
         if let Err(e) = solver.step() {
             failure = Some(e);
             break;
@@ -928,7 +951,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                 h.row(&heat_row(&solver))?;
             }
         }
-        if solver.time >= d.next_out - 0.5 * solver.dt && solver.step < info.steps {
+        if solver.time >= d.next_out - 0.5 * solver.dt && !finished(&solver) {
             if let Err(e) = solver.sync_heat() {
                 failure = Some(e);
                 break;
@@ -958,7 +981,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
             d.next_checkpoint_time += p.output.checkpoint_interval;
         }
         let stop = interrupted();
-        if (by_steps || by_time || stop) && solver.step < explicit_steps {
+        if (by_steps || by_time || stop) && !finished(&solver) {
             d.csv_rows = csv.rows();
             d.csv_len = csv.flushed_len()?;
             if let Some(h) = heat_csv.as_mut() {
@@ -1016,6 +1039,8 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
         } else {
             0.0
         },
+        dt_final: solver.dt_control,
+        min_stretch: solver.min_stretch,
         setup_seconds,
         loop_seconds,
         ns_per_particle_step: loop_seconds * 1e9 / (steps_here as f64 * info.particles as f64),
@@ -1185,6 +1210,8 @@ fn run_conduction(
         external: 0.0,
         max_energy_excess: 0.0,
         final_balance: 0.0,
+        dt_final: 0.0,
+        min_stretch: 1.0,
         setup_seconds,
         loop_seconds,
         ns_per_particle_step: 0.0,

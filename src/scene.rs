@@ -923,6 +923,12 @@ pub fn build(p: &Problem, check_memory: bool) -> Result<(Model, SceneInfo), Buil
                 "constraints: {} rows (collocated multipliers)",
                 model.constraints.len()
             ));
+            if p.time.adaptive {
+                computes.push(
+                    "adaptive time step: dt = min(dt, safety x dt_critical x min principal stretch) before every step"
+                        .into(),
+                );
+            }
             computes
         },
     };

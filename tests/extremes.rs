@@ -292,3 +292,99 @@ fn regex_free_replace(text: &str, key: &str, value: &str) -> String {
         .collect::<Vec<_>>()
         .join("\n")
 }
+
+/// σ_min of F = R(θ) diag(a, b) is min(a, b, 1) for any rotation: the
+/// closed form of `min_stretch` against the construction, to a few ulps
+/// (1e-15 relative); F = I gives exactly 1.
+#[test]
+fn min_stretch_is_the_smallest_principal_stretch() {
+    use cpm::time::central_difference::min_stretch;
+    assert_eq!(min_stretch(&[1.0, 0.0, 0.0, 1.0]), 1.0);
+    for (a, b, th) in [
+        (0.5, 1.3, 0.3),
+        (1.2, 0.9, 2.0),
+        (0.1, 0.1, -1.0),
+        (1.5, 2.0, 0.7),
+        (1e-3, 4.0, 1.1),
+    ] {
+        let (c, s) = (f64::cos(th), f64::sin(th));
+        // F = R diag(a, b) Q with Q a second rotation (0.4 rad).
+        let (cq, sq) = (f64::cos(0.4), f64::sin(0.4));
+        let rd = [c * a, -s * b, s * a, c * b];
+        let f = [
+            rd[0] * cq + rd[1] * sq,
+            -rd[0] * sq + rd[1] * cq,
+            rd[2] * cq + rd[3] * sq,
+            -rd[2] * sq + rd[3] * cq,
+        ];
+        let expect = f64::min(f64::min(a, b), 1.0);
+        let got = min_stretch(&f);
+        assert!(
+            (got - expect).abs() <= 1e-15 * 4.0 / expect.min(1.0) * expect,
+            "a {a} b {b}: {got} vs {expect}"
+        );
+    }
+}
+
+/// The stability map's 1e6 /s case (problems/jc_block_pull.toml pulled at
+/// 200 m/s, docs/tradeoffs.md): with the reference step for the whole run,
+/// the block compressed at its fixed edge outgrows the step and the monitor
+/// stops it (energy blow-up); with `time.adaptive` the step follows the
+/// smallest principal stretch and the run reaches its end balanced.
+#[test]
+fn adaptive_step_carries_the_1e6_per_second_block_to_its_end() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("problems/jc_block_pull.toml");
+    let dir = std::env::temp_dir().join(format!("cpm_extremes_adaptive_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |name: &str, adaptive: bool| {
+        let out = dir.join(name);
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpm"))
+            .args([
+                "run",
+                file.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .args(["-q", "--set", "boundary[1].velocity=[200.0, 0.0]"])
+            .args(["--set", &format!("time.adaptive={adaptive}")])
+            .output()
+            .unwrap();
+        (o, out)
+    };
+    let (fixed, _) = run("fixed", false);
+    let err = String::from_utf8_lossy(&fixed.stderr);
+    assert_eq!(fixed.status.code(), Some(3), "{err}");
+    assert!(err.contains("energy blow-up"), "{err}");
+    eprintln!(
+        "| 1e6 /s block, reference step | stopped | {} |",
+        err.trim()
+    );
+    let (adaptive, out) = run("adaptive", true);
+    let err = String::from_utf8_lossy(&adaptive.stderr);
+    assert!(adaptive.status.success(), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "completed");
+    // The last step lands on the end time (round-off of the sum of steps).
+    let t = s["time"].as_f64().unwrap();
+    assert!((t - 1e-6).abs() < 1e-12 * 1e-6 * 1e3, "end time {t}");
+    // Balanced: below the 1e5 /s run's 9e-3 plus margin, well inside the
+    // 5e-2 tolerance that stopped the fixed step.
+    let excess = s["max_energy_excess"].as_f64().unwrap();
+    assert!(excess < 0.02, "excess {excess}");
+    // The control did cut the step, by exactly the smallest stretch seen:
+    // Δt = s Δt_crit,0 min σ_min = scene.dt · min_stretch (a few ulps).
+    let (dt0, dt1) = (
+        s["scene"]["dt"].as_f64().unwrap(),
+        s["dt_final"].as_f64().unwrap(),
+    );
+    let smin = s["min_stretch"].as_f64().unwrap();
+    assert!(smin < 0.5, "min stretch {smin}");
+    assert!((dt1 / dt0 - smin).abs() < 1e-14, "{dt1} / {dt0} vs {smin}");
+    eprintln!(
+        "| 1e6 /s block, time.adaptive | completed | {} steps, max energy excess {excess:.2e}, min stretch {smin:.3}, final step {:.3} of the first |",
+        s["steps"], dt1 / dt0
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

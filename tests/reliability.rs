@@ -282,6 +282,24 @@ fn impossible_memory_demand_is_refused_before_allocation() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A shipped problem with text edits (each must match), written to
+/// `dir/name` beside a copy of the material library.
+fn edited_problem(dir: &Path, problem: &str, edits: &[(&str, &str)], name: &str) -> PathBuf {
+    let mut text = std::fs::read_to_string(root().join("problems").join(problem)).unwrap();
+    for (from, to) in edits {
+        assert!(text.contains(from), "{problem}: no `{from}`");
+        text = text.replace(from, to);
+    }
+    std::fs::copy(
+        root().join("problems/materials.toml"),
+        dir.join("materials.toml"),
+    )
+    .unwrap();
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
 /// An adiabatic Johnson–Cook run (the shear layer, coarsened) killed after
 /// a checkpoint and resumed gives every output bit-identical to the
 /// uninterrupted run: the temperatures at the integration points, the
@@ -289,22 +307,46 @@ fn impossible_memory_demand_is_refused_before_allocation() {
 #[test]
 fn adiabatic_heat_run_restarts_bit_identically() {
     let dir = scratch("heat");
-    let text = std::fs::read_to_string(root().join("problems/shear_layer_adiabatic.toml"))
-        .unwrap()
-        .replace("spacing = 10.0e-6         # m", "spacing = 20.0e-6")
-        .replace("end = 8.0e-6              # s", "end = 3.0e-6")
-        .replace(
-            "compression = \"lz4\"",
-            "compression = \"lz4\"\ncheckpoint_every = 300",
-        );
-    assert!(text.contains("checkpoint_every") && text.contains("20.0e-6"));
-    std::fs::copy(
-        root().join("problems/materials.toml"),
-        dir.join("materials.toml"),
-    )
-    .unwrap();
-    let file = dir.join("layer.toml");
-    std::fs::write(&file, text).unwrap();
+    let file = edited_problem(
+        &dir,
+        "shear_layer_adiabatic.toml",
+        &[
+            ("spacing = 10.0e-6         # m", "spacing = 20.0e-6"),
+            ("end = 8.0e-6              # s", "end = 3.0e-6"),
+            (
+                "compression = \"lz4\"",
+                "compression = \"lz4\"\ncheckpoint_every = 300",
+            ),
+        ],
+        "layer.toml",
+    );
     kill_restart_matches(&dir, &file, "heat.csv");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An adaptive-step run (`time.adaptive`: the 1e6 /s Johnson–Cook block,
+/// whose step falls to a tenth) killed after a checkpoint and resumed gives
+/// every output bit-identical: the checkpoint carries the current step, and
+/// the control only ever lowers it from there.
+#[test]
+fn adaptive_step_run_restarts_bit_identically() {
+    let dir = scratch("adaptive");
+    let file = edited_problem(
+        &dir,
+        "jc_block_pull.toml",
+        &[
+            (
+                "velocity = [20.0, 0.0]    # m/s: 1e5 /s",
+                "velocity = [200.0, 0.0]",
+            ),
+            ("safety = 0.8", "safety = 0.8\nadaptive = true"),
+            (
+                "compression = \"lz4\"",
+                "compression = \"lz4\"\ncheckpoint_every = 200",
+            ),
+        ],
+        "block.toml",
+    );
+    kill_restart_matches(&dir, &file, "energies.csv");
     let _ = std::fs::remove_dir_all(&dir);
 }

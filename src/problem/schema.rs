@@ -1034,6 +1034,14 @@ pub struct Time {
     /// without bound, so the exact band matters little.
     #[serde(default = "default_energy_tolerance")]
     pub energy_tolerance: f64,
+    /// Adaptive step: before every step Δt = min(Δt, safety · Δt_crit,0 ·
+    /// min_g σ_min(F_g)), the reference stable step scaled by the smallest
+    /// principal stretch (the current spacing of compressed particles); the
+    /// step never grows. Default false: the step of the reference
+    /// configuration is kept for the whole run (enough below strains of
+    /// about 0.2; docs/tradeoffs.md, the stability map).
+    #[serde(default)]
+    pub adaptive: bool,
 }
 
 fn default_safety() -> f64 {

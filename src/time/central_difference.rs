@@ -152,7 +152,7 @@ impl std::fmt::Display for NumericalFailure {
         match &self.cause {
             FailureCause::EnergyBlowUp { relative_error, tolerance, startup } => write!(
                 f,
-                "energy blow-up: the energy balance shows an excess of {relative_error:.3e} of the energy put in, above {}; the time step is unstable (lower time.safety)",
+                "energy blow-up: the energy balance shows an excess of {relative_error:.3e} of the energy put in, above {}; the time step is unstable (lower time.safety, or set time.adaptive = true if the material is strongly deformed)",
                 if *startup {
                     format!("{tolerance:.3e} ({STARTUP_FACTOR} × time.energy_tolerance in the first {STARTUP_STEPS} steps)")
                 } else {
@@ -274,6 +274,59 @@ pub struct Explicit {
     hist_new: Vec<f64>,
     /// Partial sums of the balance, one per chunk of [`CHUNK`] particles.
     partials: Vec<[f64; 3]>,
+    /// Δt^{n−½}: the step of the last displacement update (equal to `dt`
+    /// unless the step is adaptive).
+    dt_prev: f64,
+    /// Adaptive step control (None: Δt fixed for the run).
+    adaptive: Option<AdaptiveStep>,
+    /// Smallest in-plane principal stretch min_g σ_min(F_g) seen by the
+    /// adaptive step control (1 when it is off).
+    pub min_stretch: f64,
+    /// The adaptive control's step before the cut that lands the last step
+    /// on the end time (equal to `dt` when the step is fixed).
+    pub dt_control: f64,
+}
+
+/// Adaptive time step (`time.adaptive`): before every step
+///
+/// ```text
+/// Δt^{n+½} = min(Δt^{n−½}, s · Δt_crit,0 · min_g σ_min(F_g)),   σ_min ≤ 1
+/// ```
+///
+/// with Δt_crit,0 the power-iteration step of the reference configuration
+/// and σ_min(F_g) the smallest in-plane principal stretch at point g. In a
+/// total-Lagrangian step the tangent A = ∂P/∂F acts on reference gradients:
+/// with the spatial moduli a, A ≈ J F⁻¹ a F⁻ᵀ, so its largest eigenvalue grows
+/// like 1/σ_min² where the material is compressed (the current spacing of
+/// the particles shrinks by σ_min), and the critical step
+/// Δt_crit = 2/ω_max shrinks like σ_min — the CFL condition on the current
+/// spacing. The step only decreases (plastic softening, which would allow a
+/// larger one, is not credited), and the last step is cut to land on the
+/// end time. The central differences use the variable-step form
+/// v^{n+½} = v^{n−½} + ½(Δt^{n−½} + Δt^{n+½}) aⁿ, u^{n+1} = uⁿ + Δt^{n+½} v^{n+½}.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AdaptiveStep {
+    /// Δt_crit,0 [s].
+    pub dt_critical: f64,
+    /// The safety factor s (`time.safety`).
+    pub safety: f64,
+    /// End time of the run [s].
+    pub end: f64,
+}
+
+/// Smallest principal stretch of the in-plane block of F, capped at 1:
+/// σ_min = |det F| / σ_max with σ_max² = (|F|² + √(|F|⁴ − 4 det²F))/2 (the
+/// form without cancellation near F = I).
+#[inline]
+pub fn min_stretch(f: &[f64; 4]) -> f64 {
+    let a = f.iter().map(|x| x * x).sum::<f64>();
+    let d = (f[0] * f[3] - f[1] * f[2]).abs();
+    let smax = (0.5 * (a + (a * a - 4.0 * d * d).max(0.0).sqrt())).sqrt();
+    if smax > 0.0 {
+        (d / smax).min(1.0)
+    } else {
+        0.0
+    }
 }
 
 impl Explicit {
@@ -393,6 +446,10 @@ impl Explicit {
             hist_new: hist_old.clone(),
             hist_old,
             partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
+            dt_prev: dt,
+            adaptive: None,
+            min_stretch: 1.0,
+            dt_control: dt,
             model,
         };
         let k0 = s.model.mass.kinetic_energy(&s.v, &mut s.scratch);
@@ -466,7 +523,15 @@ impl Explicit {
     /// `u_prev` (time `time − dt`).
     pub fn step(&mut self) -> Result<(), NumericalFailure> {
         let n = self.step;
-        let dtn = if n == 0 { 0.5 * self.dt } else { self.dt };
+        if let Some(a) = self.adaptive {
+            self.adapt(a);
+        }
+        // ½(Δt^{n−½} + Δt^{n+½}) (exactly Δt for a fixed step); ½Δt at n = 0.
+        let dtn = if n == 0 {
+            0.5 * self.dt
+        } else {
+            0.5 * (self.dt_prev + self.dt)
+        };
         // a = M⁻¹ (f_ext − f_int); v_now keeps v^{n−½} for the average; v
         // becomes v* = v^{n−½} + Δt a. With a lumped mass this is one
         // parallel pass (element-wise, so independent of the thread count).
@@ -679,6 +744,7 @@ impl Explicit {
             st.s += self.dt * st.v;
         }
         self.time += self.dt;
+        self.dt_prev = self.dt;
         self.step += 1;
         self.forces()?;
         if let Some(every) = self.model.growth.as_ref().map(|g| g.every) {
@@ -693,6 +759,36 @@ impl Explicit {
         self.heat()?;
         std::mem::swap(&mut self.hist_old, &mut self.hist_new);
         Ok(())
+    }
+
+    /// Switches on the adaptive step ([`AdaptiveStep`]).
+    pub fn set_adaptive(&mut self, a: AdaptiveStep) {
+        self.adaptive = Some(a);
+    }
+
+    /// True when the step is adaptive.
+    pub fn is_adaptive(&self) -> bool {
+        self.adaptive.is_some()
+    }
+
+    /// Chooses Δt^{n+½} ([`AdaptiveStep`]) from F at uⁿ (the minimum is
+    /// exact in any order, so the step does not depend on the thread count).
+    fn adapt(&mut self, a: AdaptiveStep) {
+        let smin = self
+            .points
+            .f
+            .par_iter()
+            .with_min_len(CHUNK)
+            .map(min_stretch)
+            .reduce(|| 1.0, f64::min);
+        self.min_stretch = self.min_stretch.min(smin);
+        self.dt_control = self.dt_control.min(a.safety * a.dt_critical * smin);
+        let rest = a.end - self.time;
+        self.dt = if rest > 0.0 && rest < self.dt_control {
+            rest
+        } else {
+            self.dt_control
+        };
     }
 
     /// The acoustic-tensor check at every integration point with the
@@ -880,6 +976,8 @@ impl Explicit {
         self.step = r.u64()? as usize;
         self.time = r.f64()?;
         self.dt = r.f64()?;
+        self.dt_prev = self.dt;
+        self.dt_control = self.dt;
         self.energies = Energies {
             time: r.f64()?,
             kinetic: r.f64()?,
