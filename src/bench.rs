@@ -184,8 +184,9 @@ pub fn memory_bandwidth(threads: usize) -> Bandwidth {
 ///   history, read and written);
 /// - the gather reads the transpose (u32 point + w∇N per entry) and P of
 ///   every point, and writes f_int;
-/// - the three particle passes of the step read/write 30 doubles per
-///   particle (a, v, vⁿ, f_ext, f_int, their previous values, m, u, u_prev).
+/// - the three particle passes of the step (over a, v, vⁿ, f_ext, f_int,
+///   their previous values, m, u, u_prev) count 152 + 168 + 96 bytes per
+///   particle by that convention.
 ///
 /// Random access to u and to the point outputs is assumed to hit the cache
 /// (each is reused by ~12 neighbours), so this is a lower bound.
@@ -265,8 +266,14 @@ pub fn explicit_step(
                     });
                     let per = secs * 1e9 / (steps as f64 * info.particles as f64);
                     let per_pt = secs * 1e9 / (steps as f64 * info.integration_points as f64);
-                    // The bound: the traffic at the copy kernel's rate.
-                    let bound = traffic / bw.copy * 1e9;
+                    // The bound: the traffic at the copy kernel's rate
+                    // (counted for a lumped mass only; NaN, printed as
+                    // such, for the consistent mass's solves).
+                    let bound = if matches!(mass, ps::MassKind::Lumped) {
+                        traffic / bw.copy * 1e9
+                    } else {
+                        f64::NAN
+                    };
                     println!(
                         "| {} | {:?} | {:?} | {} | {} | {:.1} | {:.2} | {:.0} | {:.1} | {:.1} | {:.0} | {:.1} | {:.2} |",
                         info.particles,

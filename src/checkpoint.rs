@@ -22,8 +22,10 @@ use std::path::{Path, PathBuf};
 
 use crate::material::PointOutput;
 
-/// Version of the checkpoint format.
-pub const FORMAT_VERSION: u32 = 2;
+/// Version of the checkpoint format: 2 added the plastic work and the
+/// adiabatic temperatures, 3 the adaptive step's smallest stretch (older
+/// checkpoints are refused with their version).
+pub const FORMAT_VERSION: u32 = 3;
 const MAGIC: &[u8; 8] = b"CPMCKPT\0";
 
 /// Why a checkpoint cannot be used.

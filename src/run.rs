@@ -1082,7 +1082,14 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
         Some(failure) => {
             // Last good state: the step before the failure (unless it is
             // already the last snapshot of the series).
-            let t_good = solver.time - if solver.step > 0 { solver.dt } else { 0.0 };
+            // (dt_prev: the step that led to u_prev, which an adaptive
+            // control may already have replaced in dt.)
+            let t_good = solver.time
+                - if solver.step > 0 {
+                    solver.dt_prev()
+                } else {
+                    0.0
+                };
             let listed = series
                 .entries()
                 .last()

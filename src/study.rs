@@ -405,8 +405,14 @@ pub fn run(
             .map_or(f64::NAN, |r| r.quantity),
     };
     let scale = (reference - study.offset).abs();
+    // Only a completed run has an error: a stopped run's quantity (kept in
+    // the row) describes its last good state, not the end.
     for r in rows.iter_mut() {
-        r.error = (r.quantity - reference).abs() / scale;
+        r.error = if r.outcome == "completed" {
+            (r.quantity - reference).abs() / scale
+        } else {
+            f64::NAN
+        };
     }
     write_results(study, &out, &rows)?;
     Ok(rows)

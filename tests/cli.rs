@@ -441,11 +441,13 @@ fn a_stability_map_study_records_stops_and_refusals() {
         "{csv}"
     );
     // The completed run's error is its energy excess (reference 0, offset
-    // −1), below the scene's tolerance; the refused run has none.
+    // −1), below the scene's tolerance; the stopped and the refused run
+    // have none.
     let col = rows[0].split(',').position(|c| c == "error").unwrap();
     let err_of = |r: &str| r.split(',').nth(col).unwrap().parse::<f64>().unwrap();
     let e = err_of(rows[1]);
     assert!(e > 0.0 && e < 0.05, "{csv}");
+    assert!(err_of(rows[2]).is_nan(), "{csv}");
     assert!(err_of(rows[3]).is_nan(), "{csv}");
 }
 

@@ -39,6 +39,7 @@ fn outcome(p: &Problem) -> Outcome {
                 FailureCause::Material(m) => format!("material: {}", m.error),
                 FailureCause::Heat(h) => format!("heat: {}", h.name),
                 FailureCause::HeatSetup(_) => "heat set-up".to_string(),
+                FailureCause::StepCollapse { .. } => "adaptive step collapse".to_string(),
             };
             assert!(e.to_string().contains("step"), "{e}");
             return Outcome::Stopped {
@@ -326,6 +327,27 @@ fn min_stretch_is_the_smallest_principal_stretch() {
     }
 }
 
+/// `cpm run problems/jc_block_pull.toml` into `out` with the pulled edge at
+/// `speed` and `time.adaptive` as given.
+fn pull_block(out: &std::path::Path, speed: f64, adaptive: bool) -> std::process::Output {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("problems/jc_block_pull.toml");
+    std::process::Command::new(env!("CARGO_BIN_EXE_cpm"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "-q",
+            "--set",
+            &format!("boundary[1].velocity=[{speed:?}, 0.0]"),
+        ])
+        .args(["--set", &format!("time.adaptive={adaptive}")])
+        .output()
+        .unwrap()
+}
+
 /// The stability map's 1e6 /s case (problems/jc_block_pull.toml pulled at
 /// 200 m/s, docs/tradeoffs.md): with the reference step for the whole run,
 /// the block compressed at its fixed edge outgrows the step and the monitor
@@ -333,24 +355,11 @@ fn min_stretch_is_the_smallest_principal_stretch() {
 /// smallest principal stretch and the run reaches its end balanced.
 #[test]
 fn adaptive_step_carries_the_1e6_per_second_block_to_its_end() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
-    let file = root.join("problems/jc_block_pull.toml");
     let dir = std::env::temp_dir().join(format!("cpm_extremes_adaptive_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let run = |name: &str, adaptive: bool| {
         let out = dir.join(name);
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_cpm"))
-            .args([
-                "run",
-                file.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-            ])
-            .args(["-q", "--set", "boundary[1].velocity=[200.0, 0.0]"])
-            .args(["--set", &format!("time.adaptive={adaptive}")])
-            .output()
-            .unwrap();
-        (o, out)
+        (pull_block(&out, 200.0, adaptive), out)
     };
     let (fixed, _) = run("fixed", false);
     let err = String::from_utf8_lossy(&fixed.stderr);
@@ -387,4 +396,32 @@ fn adaptive_step_carries_the_1e6_per_second_block_to_its_end() {
         s["steps"], dt1 / dt0
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Beyond the map: the block pulled at 20 km/s (nominal 1e8 /s) crushes a
+/// point; the adaptive step would shrink without end (time would all but
+/// stop: never a hang), so below `MIN_STEP_RATIO` of the first step the run
+/// stops, names the cause with the ratio and the stretch, and writes the
+/// last good state.
+#[test]
+fn adaptive_step_collapse_stops_with_its_cause() {
+    let out = std::env::temp_dir().join(format!("cpm_extremes_collapse_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = pull_block(&out, 20000.0, true);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("adaptive step collapse") && err.contains("last good state"),
+        "{err}"
+    );
+    eprintln!("| 1e8 /s block, time.adaptive | stopped | {} |", err.trim());
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["status"], "failed");
+    let smin = s["min_stretch"].as_f64().unwrap();
+    assert!(
+        smin < cpm::time::central_difference::MIN_STEP_RATIO,
+        "{smin}"
+    );
+    let _ = std::fs::remove_dir_all(&out);
 }

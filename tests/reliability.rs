@@ -303,7 +303,7 @@ fn edited_problem(dir: &Path, problem: &str, edits: &[(&str, &str)], name: &str)
 /// An adiabatic Johnson–Cook run (the shear layer, coarsened) killed after
 /// a checkpoint and resumed gives every output bit-identical to the
 /// uninterrupted run: the temperatures at the integration points, the
-/// plastic work and heat.csv are part of the checkpoint (format 2).
+/// plastic work and heat.csv are part of the checkpoint (since format 2).
 #[test]
 fn adiabatic_heat_run_restarts_bit_identically() {
     let dir = scratch("heat");

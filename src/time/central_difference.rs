@@ -129,7 +129,19 @@ pub enum FailureCause {
     Heat(crate::time::arkode::ArkodeError),
     /// The initial temperature could not be projected (capacity not positive definite).
     HeatSetup(crate::solver::cholesky::FactorError),
+    /// The adaptive step fell below [`MIN_STEP_RATIO`] of the first step (a
+    /// point crushed to a vanishing stretch; time would stop advancing).
+    StepCollapse {
+        /// Δt / Δt₀ reached.
+        ratio: f64,
+        /// The smallest principal stretch that set it.
+        min_stretch: f64,
+    },
 }
+
+/// The adaptive step may fall to this fraction of the first step; below it
+/// the run stops with [`FailureCause::StepCollapse`].
+pub const MIN_STEP_RATIO: f64 = 1e-3;
 
 /// A numerical failure with where and when.
 #[derive(Debug, Clone)]
@@ -160,6 +172,10 @@ impl std::fmt::Display for NumericalFailure {
                 }
             ),
             FailureCause::NonFinite => write!(f, "a field became NaN or infinite (lower time.safety)"),
+            FailureCause::StepCollapse { ratio, min_stretch } => write!(
+                f,
+                "adaptive step collapse: the step fell to {ratio:.3e} of the first (smallest principal stretch {min_stretch:.3e}): a point is crushed; refine or regularise the loading"
+            ),
             FailureCause::Material(p) => write!(
                 f,
                 "{} at integration point {} ({:.6e}, {:.6e})",
@@ -312,6 +328,29 @@ pub struct AdaptiveStep {
     pub safety: f64,
     /// End time of the run [s].
     pub end: f64,
+}
+
+/// Weights (a, b) of vⁿ = a v^{n−½} + b v^{n+½} for unequal steps:
+/// a = Δt^{n+½}/(Δt^{n−½} + Δt^{n+½}), b = Δt^{n−½}/(…); (None, None) for
+/// equal steps and at n = 0, where the plain average ½(v⁻ + v⁺) is used (so
+/// a fixed step is bit-identical to the form without weights).
+#[inline]
+fn vn_weights(n: usize, dt_prev: f64, dt: f64) -> (Option<f64>, Option<f64>) {
+    if n == 0 || dt_prev == dt {
+        (None, None)
+    } else {
+        let s = dt_prev + dt;
+        (Some(dt / s), Some(dt_prev / s))
+    }
+}
+
+/// vⁿ from the half-step velocities with [`vn_weights`].
+#[inline]
+fn mid_velocity(n: usize, dt_prev: f64, dt: f64, vm: [f64; 2], vp: [f64; 2]) -> [f64; 2] {
+    match vn_weights(n, dt_prev, dt) {
+        (Some(a), Some(b)) => [a * vm[0] + b * vp[0], a * vm[1] + b * vp[1]],
+        _ => [0.5 * (vm[0] + vp[0]), 0.5 * (vm[1] + vp[1])],
+    }
 }
 
 /// Smallest principal stretch of the in-plane block of F, capped at 1:
@@ -520,11 +559,11 @@ impl Explicit {
     }
 
     /// Advances one step; on failure the state of the previous step is in
-    /// `u_prev` (time `time − dt`).
+    /// `u_prev` (time `time − dt_prev()`).
     pub fn step(&mut self) -> Result<(), NumericalFailure> {
         let n = self.step;
         if let Some(a) = self.adaptive {
-            self.adapt(a);
+            self.adapt(a)?;
         }
         // ½(Δt^{n−½} + Δt^{n+½}) (exactly Δt for a fixed step); ½Δt at n = 0.
         let dtn = if n == 0 {
@@ -621,7 +660,7 @@ impl Explicit {
                     cohesive_work -= m
                         * ((cs.v[c][0] - v_free[0]) * vbar[0] + (cs.v[c][1] - v_free[1]) * vbar[1]);
                 }
-                cs.v_now[c] = [0.5 * (v_old[0] + cs.v[c][0]), 0.5 * (v_old[1] + cs.v[c][1])];
+                cs.v_now[c] = mid_velocity(self.step, self.dt_prev, self.dt, v_old, cs.v[c]);
             }
         }
         self.energies.cohesive += cohesive_work;
@@ -629,7 +668,10 @@ impl Explicit {
         if let (Some(imp), Some(st)) = (&self.model.impactor, self.impactor.as_mut()) {
             let v_old = st.v;
             st.v += dtn * st.force / imp.mass;
-            st.v_now = 0.5 * (v_old + st.v);
+            st.v_now = match vn_weights(n, self.dt_prev, self.dt) {
+                (Some(a), Some(b)) => a * v_old + b * st.v,
+                _ => 0.5 * (v_old + st.v),
+            };
         }
         // vⁿ = ½ (v^{n−½} + v^{n+½}) (v⁰ itself at n = 0), and in the same
         // parallel pass the work increments of the balance: Δu·(f_int^{n−1} +
@@ -641,6 +683,10 @@ impl Explicit {
             Mass::Lumped { m } => Some(m.as_slice()),
             Mass::Consistent { .. } => None,
         };
+        // With unequal steps (adaptive), vⁿ interpolates linearly between
+        // the half steps: (Δt^{n+½} v^{n−½} + Δt^{n−½} v^{n+½})/(Δt^{n−½} +
+        // Δt^{n+½}); with equal ones this is the plain average.
+        let (wm, wp) = vn_weights(n, self.dt_prev, self.dt);
         (
             self.v_now.par_chunks_mut(CHUNK),
             self.v.par_chunks(CHUNK),
@@ -657,7 +703,14 @@ impl Explicit {
             .for_each(|(c, (vn, v, u, up, fi, fip, fe, fep, part))| {
                 let mut s = [0.0; 3];
                 for k in 0..vn.len() {
-                    vn[k] = [0.5 * (vn[k][0] + v[k][0]), 0.5 * (vn[k][1] + v[k][1])];
+                    vn[k] = match (wm, wp) {
+                        (None, _) | (_, None) => {
+                            [0.5 * (vn[k][0] + v[k][0]), 0.5 * (vn[k][1] + v[k][1])]
+                        }
+                        (Some(a), Some(b)) => {
+                            [a * vn[k][0] + b * v[k][0], a * vn[k][1] + b * v[k][1]]
+                        }
+                    };
                     let du = [u[k][0] - up[k][0], u[k][1] - up[k][1]];
                     s[0] += du[0] * (fip[k][0] + fi[k][0]) + du[1] * (fip[k][1] + fi[k][1]);
                     s[1] += du[0] * (fep[k][0] + fe[k][0]) + du[1] * (fep[k][1] + fe[k][1]);
@@ -766,6 +819,12 @@ impl Explicit {
         self.adaptive = Some(a);
     }
 
+    /// Δt^{n−½}: the step of the last displacement update (the state in
+    /// `u_prev` is at `time − dt_prev()` after a failure).
+    pub fn dt_prev(&self) -> f64 {
+        self.dt_prev
+    }
+
     /// True when the step is adaptive.
     pub fn is_adaptive(&self) -> bool {
         self.adaptive.is_some()
@@ -773,7 +832,7 @@ impl Explicit {
 
     /// Chooses Δt^{n+½} ([`AdaptiveStep`]) from F at uⁿ (the minimum is
     /// exact in any order, so the step does not depend on the thread count).
-    fn adapt(&mut self, a: AdaptiveStep) {
+    fn adapt(&mut self, a: AdaptiveStep) -> Result<(), NumericalFailure> {
         let smin = self
             .points
             .f
@@ -783,12 +842,24 @@ impl Explicit {
             .reduce(|| 1.0, f64::min);
         self.min_stretch = self.min_stretch.min(smin);
         self.dt_control = self.dt_control.min(a.safety * a.dt_critical * smin);
+        let ratio = self.dt_control / (a.safety * a.dt_critical);
+        if ratio.is_nan() || ratio < MIN_STEP_RATIO {
+            return Err(NumericalFailure {
+                step: self.step,
+                time: self.time,
+                cause: FailureCause::StepCollapse {
+                    ratio,
+                    min_stretch: self.min_stretch,
+                },
+            });
+        }
         let rest = a.end - self.time;
         self.dt = if rest > 0.0 && rest < self.dt_control {
             rest
         } else {
             self.dt_control
         };
+        Ok(())
     }
 
     /// The acoustic-tensor check at every integration point with the
@@ -960,6 +1031,8 @@ impl Explicit {
         w.f64s(&self.hist_new);
         // Format 2: the plastic work and the adiabatic temperatures.
         w.f64(self.plastic_work);
+        // Format 3: the adaptive step's smallest stretch so far.
+        w.f64(self.min_stretch);
         match &self.thermal {
             Thermal::Adiabatic(a) => w.f64s(&a.points),
             _ => w.f64s(&[]),
@@ -1006,6 +1079,7 @@ impl Explicit {
         self.hist_old = r.f64s(hl, "history")?;
         self.hist_new = r.f64s(hl, "history (new)")?;
         self.plastic_work = r.f64()?;
+        self.min_stretch = r.f64()?;
         let nt = match &self.thermal {
             Thermal::Adiabatic(a) => a.points.len(),
             _ => 0,
