@@ -19,7 +19,10 @@
 //! The error of a run is |q − q_ref| / |q_ref − offset| with `offset` (default
 //! 0) letting a temperature rise, not the absolute temperature, be the
 //! scale. The grid is the Cartesian product of the `vary` lists, the last
-//! list varying fastest.
+//! list varying fastest. `failures = "record"` makes the study a stability
+//! map: a run that stops (exit 3) or is refused (exit 2) is a row with its
+//! cause in `outcome` (and no error), and the grid goes on; "last" is then
+//! the last *completed* run.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -45,7 +48,8 @@ pub struct Vary {
 pub enum Reference {
     /// An analytic (or published) value.
     Value(f64),
-    /// `"last"`: the last run of the grid (the finest, by the study's order).
+    /// `"last"`: the last completed run of the grid (the finest, by the
+    /// study's order).
     Named(String),
 }
 
