@@ -331,25 +331,25 @@ pub struct AdaptiveStep {
 }
 
 /// Weights (a, b) of vⁿ = a v^{n−½} + b v^{n+½} for unequal steps:
-/// a = Δt^{n+½}/(Δt^{n−½} + Δt^{n+½}), b = Δt^{n−½}/(…); (None, None) for
-/// equal steps and at n = 0, where the plain average ½(v⁻ + v⁺) is used (so
-/// a fixed step is bit-identical to the form without weights).
+/// a = Δt^{n+½}/(Δt^{n−½} + Δt^{n+½}), b = Δt^{n−½}/(…); None for equal
+/// steps and at n = 0, where the plain average ½(v⁻ + v⁺) is used (so a
+/// fixed step is bit-identical to the form without weights).
 #[inline]
-fn vn_weights(n: usize, dt_prev: f64, dt: f64) -> (Option<f64>, Option<f64>) {
+fn vn_weights(n: usize, dt_prev: f64, dt: f64) -> Option<(f64, f64)> {
     if n == 0 || dt_prev == dt {
-        (None, None)
+        None
     } else {
         let s = dt_prev + dt;
-        (Some(dt / s), Some(dt_prev / s))
+        Some((dt / s, dt_prev / s))
     }
 }
 
-/// vⁿ from the half-step velocities with [`vn_weights`].
+/// One component of vⁿ from the half-step values with [`vn_weights`].
 #[inline]
-fn mid_velocity(n: usize, dt_prev: f64, dt: f64, vm: [f64; 2], vp: [f64; 2]) -> [f64; 2] {
-    match vn_weights(n, dt_prev, dt) {
-        (Some(a), Some(b)) => [a * vm[0] + b * vp[0], a * vm[1] + b * vp[1]],
-        _ => [0.5 * (vm[0] + vp[0]), 0.5 * (vm[1] + vp[1])],
+fn mid(w: Option<(f64, f64)>, vm: f64, vp: f64) -> f64 {
+    match w {
+        Some((a, b)) => a * vm + b * vp,
+        None => 0.5 * (vm + vp),
     }
 }
 
@@ -571,6 +571,10 @@ impl Explicit {
         } else {
             0.5 * (self.dt_prev + self.dt)
         };
+        // With unequal steps (adaptive), vⁿ interpolates linearly between
+        // the half steps: (Δt^{n+½} v^{n−½} + Δt^{n−½} v^{n+½})/(Δt^{n−½} +
+        // Δt^{n+½}); with equal ones this is the plain average.
+        let w = vn_weights(n, self.dt_prev, self.dt);
         // a = M⁻¹ (f_ext − f_int); v_now keeps v^{n−½} for the average; v
         // becomes v* = v^{n−½} + Δt a. With a lumped mass this is one
         // parallel pass (element-wise, so independent of the thread count).
@@ -660,7 +664,7 @@ impl Explicit {
                     cohesive_work -= m
                         * ((cs.v[c][0] - v_free[0]) * vbar[0] + (cs.v[c][1] - v_free[1]) * vbar[1]);
                 }
-                cs.v_now[c] = mid_velocity(self.step, self.dt_prev, self.dt, v_old, cs.v[c]);
+                cs.v_now[c] = [mid(w, v_old[0], cs.v[c][0]), mid(w, v_old[1], cs.v[c][1])];
             }
         }
         self.energies.cohesive += cohesive_work;
@@ -668,12 +672,9 @@ impl Explicit {
         if let (Some(imp), Some(st)) = (&self.model.impactor, self.impactor.as_mut()) {
             let v_old = st.v;
             st.v += dtn * st.force / imp.mass;
-            st.v_now = match vn_weights(n, self.dt_prev, self.dt) {
-                (Some(a), Some(b)) => a * v_old + b * st.v,
-                _ => 0.5 * (v_old + st.v),
-            };
+            st.v_now = mid(w, v_old, st.v);
         }
-        // vⁿ = ½ (v^{n−½} + v^{n+½}) (v⁰ itself at n = 0), and in the same
+        // vⁿ (weights `w` above; v⁰ itself at n = 0), and in the same
         // parallel pass the work increments of the balance: Δu·(f_int^{n−1} +
         // f_int^n), Δu·(f_ext^{n−1} + f_ext^n) and, with a lumped mass,
         // Σ m |vⁿ|². Each chunk of CHUNK particles sums in its own order and
@@ -683,10 +684,6 @@ impl Explicit {
             Mass::Lumped { m } => Some(m.as_slice()),
             Mass::Consistent { .. } => None,
         };
-        // With unequal steps (adaptive), vⁿ interpolates linearly between
-        // the half steps: (Δt^{n+½} v^{n−½} + Δt^{n−½} v^{n+½})/(Δt^{n−½} +
-        // Δt^{n+½}); with equal ones this is the plain average.
-        let (wm, wp) = vn_weights(n, self.dt_prev, self.dt);
         (
             self.v_now.par_chunks_mut(CHUNK),
             self.v.par_chunks(CHUNK),
@@ -703,14 +700,7 @@ impl Explicit {
             .for_each(|(c, (vn, v, u, up, fi, fip, fe, fep, part))| {
                 let mut s = [0.0; 3];
                 for k in 0..vn.len() {
-                    vn[k] = match (wm, wp) {
-                        (None, _) | (_, None) => {
-                            [0.5 * (vn[k][0] + v[k][0]), 0.5 * (vn[k][1] + v[k][1])]
-                        }
-                        (Some(a), Some(b)) => {
-                            [a * vn[k][0] + b * v[k][0], a * vn[k][1] + b * v[k][1]]
-                        }
-                    };
+                    vn[k] = [mid(w, vn[k][0], v[k][0]), mid(w, vn[k][1], v[k][1])];
                     let du = [u[k][0] - up[k][0], u[k][1] - up[k][1]];
                     s[0] += du[0] * (fip[k][0] + fi[k][0]) + du[1] * (fip[k][1] + fi[k][1]);
                     s[1] += du[0] * (fep[k][0] + fe[k][0]) + du[1] * (fep[k][1] + fe[k][1]);
