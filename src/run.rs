@@ -160,7 +160,9 @@ fn fracture_summary(s: &Explicit) -> Option<serde_json::Value> {
         "stability_every": m.stability_every,
         "unstable_points": s.unstable_points,
         "first_unstable_time": s.first_unstable,
-        "min_stability": s.stability.iter().cloned().fold(f64::INFINITY, f64::min).min(f64::MAX),
+        // null when no stability check ran (not the empty minimum).
+        "min_stability": (m.stability_every > 0 && !s.stability.is_empty())
+            .then(|| s.stability.iter().cloned().fold(f64::INFINITY, f64::min)),
         "crack_face_work": s.energies.cohesive,
     });
     if let Some(g) = &m.growth {
@@ -1337,10 +1339,22 @@ fn preload(
     let pre = result.map_err(|e| RunError::Newton(e, out.to_path_buf()))?;
     let stats = &pre.stats;
     output::atomic_write(&out.join("newton.csv"), stats.to_csv().as_bytes())?;
+    // The result of the phase, for regression and studies: the largest
+    // displacement magnitude |u(X_J)| = |Σ_I N_I(X_J) u_I| over the
+    // particles at λ = 1.
+    let max_displacement = (0..pre.model.n())
+        .map(|j| {
+            let u = pre.model.nodal.interpolate(j, &pre.u);
+            u[0].hypot(u[1])
+        })
+        .fold(0.0, f64::max);
     let summary = serde_json::json!({
         "load_steps": stats.steps.len(),
         "iterations": stats.steps.iter().map(|s| s.iterations).collect::<Vec<_>>(),
         "cutbacks": stats.steps.iter().map(|s| s.cutbacks).sum::<usize>(),
+        "numeric_factorisations": stats.numeric_factorisations,
+        "final_load": stats.steps.last().map_or(0.0, |s| s.load),
+        "max_displacement": max_displacement,
     });
     Ok((pre, summary))
 }
