@@ -266,11 +266,46 @@ pub struct Snapshot {
     pub strain: Vec<f64>,
 }
 
-/// Evaluates the output fields at the particles: u(X_J) = Σ N_I(X_J) u_I;
-/// stress from the integration points when they are the particles (SCNI),
-/// else from F at the particles through the material (elastic models have
-/// no history, so this is exact).
-pub fn snapshot(model: &Model, u: &[[f64; 2]], v: &[[f64; 2]], points: &[PointOutput]) -> Snapshot {
+/// The enriched unknowns of the cracked particles at a snapshot's time:
+/// q (displacement jump coefficients) and q̇ (empty slices: no crack).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CrackDofs<'a> {
+    /// q_J.
+    pub q: &'a [[f64; 2]],
+    /// q̇_J.
+    pub qdot: &'a [[f64; 2]],
+}
+
+/// Evaluates the output fields at the particles, from what the solver
+/// computes (docs/fracture.md, "Fields near cracks"):
+///
+/// - u(X_K) = Σ_I N_I(X_K) u_I + Σ_J S_J(X_K) N_J(X_K) q_J (the cracked
+///   particles' step enrichment included), v likewise with q̇;
+/// - Gauss integration: the stress is the solver's Cauchy stress at the
+///   integration points, and the strain the Green–Lagrange strain of the
+///   solver's F_g = I + Σ_I u_I ⊗ ∇N_I(X_g) + Σ_J S_J(X_g) q_J ⊗ ∇N_J(X_g),
+///   both projected to K with the non-negative lumped weights of
+///   [`crate::physics::momentum::Transpose::lumped_average`] (a convex
+///   combination of the points K sees: never larger than the largest
+///   point value, never mixed across a cut crack). Before the first force
+///   evaluation (no point stresses) a material without history is
+///   evaluated at each F_g; one with history writes zero stress.
+/// - SCNI: the integration points are the particles; their values are
+///   written as they are.
+///
+/// Evaluating F at the particles themselves, as earlier versions did,
+/// differentiates the displacement *at* the discontinuity for the cracked
+/// particles (their segment passes through X_J) and at the notch tip,
+/// which wrote von Mises stresses of 30–60 GPa beside the crack, 3.6 times
+/// the largest stress at any integration point.
+pub fn snapshot(
+    model: &Model,
+    u: &[[f64; 2]],
+    v: &[[f64; 2]],
+    cracks: CrackDofs,
+    points: &[PointOutput],
+) -> Snapshot {
+    use crate::physics::momentum::Enrichment;
     let n = model.n();
     let mut s = Snapshot {
         displacement: vec![0.0; 3 * n],
@@ -278,70 +313,100 @@ pub fn snapshot(model: &Model, u: &[[f64; 2]], v: &[[f64; 2]], points: &[PointOu
         stress: vec![0.0; 9 * n],
         strain: vec![0.0; 9 * n],
     };
+    let enrichment = model
+        .cracks
+        .as_ref()
+        .filter(|c| !c.is_empty() && cracks.q.len() >= c.len())
+        .map(|set| Enrichment {
+            set,
+            q: cracks.q,
+            particles: &model.particles,
+        });
+    let rule = &model.rule;
+    // F at integration point g, as the solver forms it.
+    let point_f = |g: usize| {
+        let mut f = deformation_gradient(&rule.shapes, g, u);
+        if let Some(en) = &enrichment {
+            en.add_to(&rule.shapes, g, rule.points[g], &mut f);
+        }
+        f
+    };
+    // The point stresses [σxx, σxy, σyx, σyy, σzz]: the solver's, or (none
+    // yet) the material at F_g when it has no history.
+    let stress_at: Option<Vec<[f64; 5]>> = if points.len() == rule.len() {
+        Some(
+            points
+                .iter()
+                .map(|o| {
+                    [
+                        o.cauchy[0],
+                        o.cauchy[1],
+                        o.cauchy[2],
+                        o.cauchy[3],
+                        o.sigma_zz,
+                    ]
+                })
+                .collect(),
+        )
+    } else if model.material.history_len() == 0 {
+        (0..rule.len())
+            .map(|g| {
+                let input = PointInput {
+                    f: point_f(g),
+                    dt: 0.0,
+                    temperature: None,
+                };
+                model.material.update(&input, &[], &mut []).ok().map(|o| {
+                    [
+                        o.cauchy[0],
+                        o.cauchy[1],
+                        o.cauchy[2],
+                        o.cauchy[3],
+                        o.sigma_zz,
+                    ]
+                })
+            })
+            .collect()
+    } else {
+        None
+    };
+    let strain_at: Vec<[f64; 4]> = (0..rule.len())
+        .map(|g| crate::material::elastic::green_lagrange(&point_f(g)))
+        .collect();
     for j in 0..n {
-        let uj = model.nodal.interpolate(j, u);
-        let vj = model.nodal.interpolate(j, v);
+        let mut uj = model.nodal.interpolate(j, u);
+        let mut vj = model.nodal.interpolate(j, v);
+        if let Some(en) = &enrichment {
+            let x = model.particles[j];
+            let du = en.value_at(&model.nodal, j, x, cracks.q);
+            uj = [uj[0] + du[0], uj[1] + du[1]];
+            if cracks.qdot.len() >= cracks.q.len() {
+                let dv = en.value_at(&model.nodal, j, x, cracks.qdot);
+                vj = [vj[0] + dv[0], vj[1] + dv[1]];
+            }
+        }
         s.displacement[3 * j..3 * j + 2].copy_from_slice(&uj);
         s.velocity[3 * j..3 * j + 2].copy_from_slice(&vj);
-        let f = if model.nodal_integration {
-            deformation_gradient(&model.rule.shapes, j, u)
+        let (c, e) = if model.nodal_integration {
+            (stress_at.as_ref().map(|st| st[j]), Some(strain_at[j]))
         } else {
-            deformation_gradient(&model.nodal, j, u)
+            (
+                stress_at
+                    .as_ref()
+                    .and_then(|st| model.transpose.lumped_average(rule, j, |g| st[g])),
+                model.transpose.lumped_average(rule, j, |g| strain_at[g]),
+            )
         };
-        let out = if model.nodal_integration && points.len() == n {
-            Some(points[j])
-        } else if model.material.history_len() > 0 {
-            // Path-dependent: the stress lives at the integration points;
-            // project it to the particle with the weights w_g N_J(X_g) (the
-            // row-sum lumped L2 projection).
-            projected(model, j, points)
-        } else {
-            model
-                .material
-                .update(
-                    &PointInput {
-                        f,
-                        dt: 0.0,
-                        temperature: None,
-                    },
-                    &[],
-                    &mut [],
-                )
-                .ok()
-        };
-        if let Some(o) = out {
-            let c = o.cauchy;
+        if let Some(c) = c {
             s.stress[9 * j..9 * j + 9]
-                .copy_from_slice(&[c[0], c[1], 0.0, c[2], c[3], 0.0, 0.0, 0.0, o.sigma_zz]);
+                .copy_from_slice(&[c[0], c[1], 0.0, c[2], c[3], 0.0, 0.0, 0.0, c[4]]);
         }
-        let e = crate::material::elastic::green_lagrange(&f);
-        s.strain[9 * j..9 * j + 9]
-            .copy_from_slice(&[e[0], e[1], 0.0, e[2], e[3], 0.0, 0.0, 0.0, 0.0]);
+        if let Some(e) = e {
+            s.strain[9 * j..9 * j + 9]
+                .copy_from_slice(&[e[0], e[1], 0.0, e[2], e[3], 0.0, 0.0, 0.0, 0.0]);
+        }
     }
     s
-}
-
-/// σ_J = Σ_g w_g N_J(X_g) σ_g / Σ_g w_g N_J(X_g) over the integration points
-/// in J's support (None before the first force evaluation).
-fn projected(model: &Model, j: usize, points: &[PointOutput]) -> Option<PointOutput> {
-    if points.len() != model.rule.len() {
-        return None;
-    }
-    let [c0, c1, c2, c3, zz] = model.transpose.lumped_average(&model.rule, j, |g| {
-        let o = &points[g];
-        [
-            o.cauchy[0],
-            o.cauchy[1],
-            o.cauchy[2],
-            o.cauchy[3],
-            o.sigma_zz,
-        ]
-    })?;
-    Some(PointOutput {
-        cauchy: [c0, c1, c2, c3],
-        sigma_zz: zz,
-        ..PointOutput::default()
-    })
 }
 
 fn compression(c: CompressionKind) -> Compression {
@@ -418,9 +483,9 @@ fn write_snapshot(
     v: &[[f64; 2]],
     points: &[PointOutput],
     extra: &Extras,
-    q: &[[f64; 2]],
+    cracks: CrackDofs,
 ) -> Result<(), output::OutputError> {
-    let s = snapshot(model, u, v, points);
+    let s = snapshot(model, u, v, cracks, points);
     let mut fields = Vec::new();
     for f in &p.output.fields {
         fields.push(match f {
@@ -462,49 +527,105 @@ fn write_snapshot(
         });
     }
     let path = series.next_path();
-    let lines = CrackLines::new(model, q);
-    let cell_fields = lines.as_ref().map(|l| l.fields());
-    let vtk_lines = lines
-        .as_ref()
-        .zip(cell_fields.as_ref())
-        .map(|(l, f)| output::Lines {
-            points: &l.points,
-            segments: &l.segments,
-            cell_fields: f,
-        });
     output::write_vtu(
         &path,
         &model.particles,
         &fields,
-        vtk_lines.as_ref(),
+        None,
         compression(p.output.compression),
     )?;
-    series.push(time, &path)
+    // A fracture scene's crack segments: their own dataset, one file per
+    // particle snapshot (empty while nothing is cracked), listed in
+    // cracks.pvd at the same times, so ParaView opens both series and
+    // steps them together.
+    if model.cracks.is_some() {
+        let crack_path = crack_file(&path);
+        let lines = CrackLines::new(model, cracks.q, &s.displacement);
+        let cell_fields = lines.fields();
+        let vertex_displacement = [Field {
+            name: "displacement",
+            components: 3,
+            data: &lines.displacement,
+        }];
+        output::write_lines_vtu(
+            &crack_path,
+            &output::Lines {
+                points: &lines.points,
+                segments: &lines.segments,
+                cell_fields: &cell_fields,
+            },
+            &vertex_displacement,
+            compression(p.output.compression),
+        )?;
+    }
+    series.push(time, &path)?;
+    if model.cracks.is_some() {
+        write_crack_pvd(series)?;
+    }
+    Ok(())
 }
 
-/// The crack segments of a snapshot, as VTK line cells: every cracked
-/// particle J draws its segment X_J ± (h/2) t_J (t_J = (−n₂, n₁), reference
-/// configuration: warp by `displacement` in ParaView to see it deformed),
+/// The solver's enriched unknowns at tⁿ (q and q̇ⁿ).
+fn crack_dofs(s: &Explicit) -> CrackDofs<'_> {
+    CrackDofs {
+        q: &s.crack_state.q,
+        qdot: &s.crack_state.v_now,
+    }
+}
+
+/// `DIR/particles_NNNNNN.vtu` → `DIR/cracks_NNNNNN.vtu`.
+fn crack_file(particle_file: &Path) -> PathBuf {
+    let name = particle_file
+        .file_name()
+        .map(|n| n.to_string_lossy().replacen("particles_", "cracks_", 1))
+        .unwrap_or_default();
+    particle_file.with_file_name(name)
+}
+
+/// cracks.pvd: the crack files of every listed particle snapshot, at the
+/// same times (regenerated from the particle series, so a restart that
+/// truncates one truncates both).
+fn write_crack_pvd(series: &PvdSeries) -> Result<(), output::OutputError> {
+    let dir = series
+        .pvd_path()
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let entries = series
+        .entries()
+        .iter()
+        .map(|(t, f)| (*t, f.replacen("particles_", "cracks_", 1)))
+        .collect();
+    let cracks = PvdSeries::from_entries(&dir, "cracks", entries);
+    output::atomic_write(&cracks.pvd_path(), cracks.to_xml().as_bytes())
+}
+
+/// The crack segments of a snapshot, as VTK line cells of their own
+/// dataset (`cracks_NNNNNN.vtu`): every cracked particle J draws its
+/// segment X_J ± (h/2) t_J (t_J = (−n₂, n₁), reference configuration),
 /// with cell data `crack` (the grown crack's number from 0, −1 for a
-/// pre-crack), `crack_mode` (1 or 2) and `crack_opening` |δ| = 2 |q_J| [m].
+/// pre-crack), `crack_mode` (1 or 2) and `crack_opening` |δ| = 2 |q_J| [m],
+/// and point data `displacement` (both vertices carry u(X_J) of the
+/// particle, so *Warp By Vector* moves the segments with the particles).
 struct CrackLines {
     points: Vec<[f64; 2]>,
     segments: Vec<[usize; 2]>,
+    displacement: Vec<f64>,
     crack: Vec<f64>,
     mode: Vec<f64>,
     opening: Vec<f64>,
 }
 
 impl CrackLines {
-    fn new(model: &Model, q: &[[f64; 2]]) -> Option<Self> {
-        let set = model.cracks.as_ref()?;
-        if set.is_empty() {
-            return None;
-        }
+    /// `displacement` is the particle field (3 components per particle).
+    fn new(model: &Model, q: &[[f64; 2]], displacement: &[f64]) -> Self {
+        let none = crate::fracture::CrackSet::default();
+        let set = model.cracks.as_ref().unwrap_or(&none);
         let half = 0.5 * model.spacing;
         let mut l = CrackLines {
             points: Vec::with_capacity(2 * set.len()),
             segments: Vec::with_capacity(set.len()),
+            displacement: Vec::with_capacity(6 * set.len()),
             crack: Vec::with_capacity(set.len()),
             mode: Vec::with_capacity(set.len()),
             opening: Vec::with_capacity(set.len()),
@@ -517,6 +638,10 @@ impl CrackLines {
             l.points.push([x[0] - half * t[0], x[1] - half * t[1]]);
             l.points.push([x[0] + half * t[0], x[1] + half * t[1]]);
             l.segments.push([k, k + 1]);
+            for _ in 0..2 {
+                l.displacement
+                    .extend_from_slice(&displacement[3 * j..3 * j + 3]);
+            }
             l.crack.push(if set.crack[c] == u32::MAX {
                 -1.0
             } else {
@@ -529,7 +654,7 @@ impl CrackLines {
             let qc = q.get(c).copied().unwrap_or([0.0, 0.0]);
             l.opening.push(2.0 * (qc[0] * qc[0] + qc[1] * qc[1]).sqrt());
         }
-        Some(l)
+        l
     }
 
     fn fields(&self) -> [Field<'_>; 3] {
@@ -863,7 +988,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                     solver.history(),
                     &solver.stability,
                 ),
-                &solver.crack_state.q,
+                crack_dofs(&solver),
             )?;
         }
         let d = DriverState {
@@ -972,7 +1097,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                     solver.history(),
                     &solver.stability,
                 ),
-                &solver.crack_state.q,
+                crack_dofs(&solver),
             )?;
             d.next_out += p.output.interval;
         }
@@ -1072,7 +1197,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                         solver.history(),
                         &solver.stability,
                     ),
-                    &solver.crack_state.q,
+                    crack_dofs(&solver),
                 )?;
             }
             csv.finish()?;
@@ -1115,7 +1240,10 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                     &v_good,
                     &[],
                     &ex,
-                    &solver.crack_state.q,
+                    CrackDofs {
+                        q: &solver.crack_state.q_prev,
+                        qdot: &solver.crack_state.v_now,
+                    },
                 )?;
             }
             csv.finish()?;
@@ -1163,7 +1291,17 @@ fn run_conduction(
     let mut csv = CsvSeries::create(&out.join("heat.csv"), &columns)?;
     let snapshot_at = |thermal: &Thermal, series: &mut PvdSeries, csv: &mut CsvSeries, t: f64| {
         let ex = extras(&model, Some(thermal), &[], &[]);
-        write_snapshot(p, &model, series, t, &zero, &zero, &[], &ex, &[])?;
+        write_snapshot(
+            p,
+            &model,
+            series,
+            t,
+            &zero,
+            &zero,
+            &[],
+            &ex,
+            CrackDofs::default(),
+        )?;
         let temps = ex.temperature.unwrap_or_default();
         let (lo, hi) = temps
             .iter()
@@ -1321,7 +1459,17 @@ fn preload(
         }
         let t = (n.load - 1.0) * p.time.end;
         let ex = extras(&n.model, None, n.history(), &[]);
-        if let Err(e) = write_snapshot(p, &n.model, series, t, &n.u, &zero, &n.points, &ex, &[]) {
+        if let Err(e) = write_snapshot(
+            p,
+            &n.model,
+            series,
+            t,
+            &n.u,
+            &zero,
+            &n.points,
+            &ex,
+            CrackDofs::default(),
+        ) {
             write_error = Some(e);
         }
         if verbose {

@@ -499,24 +499,64 @@ fn crack_outputs_csv_summary_and_vtk_lines() {
         rows.last().unwrap()[4]
     ));
     assert_eq!(crack["initiation_mode"], "I");
+    // Two datasets: the particles (vertex cells only, every point a
+    // particle) and the crack segments (line cells only), in two series
+    // listed at the same times.
     let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
-    let vtu = out.join(last_snapshot(&pvd));
+    let crack_pvd = std::fs::read_to_string(out.join("cracks.pvd")).unwrap();
+    let times = |text: &str| -> Vec<String> {
+        text.split("timestep=\"")
+            .skip(1)
+            .map(|s| s.split('"').next().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(
+        times(&pvd),
+        times(&crack_pvd),
+        "the two series share their times"
+    );
+    assert!(times(&pvd).len() > 2);
     let n = summary["scene"]["particles"].as_u64().unwrap();
-    let json = read_vtk(&[vtu.to_str().unwrap()]);
-    assert_eq!(json["points"].as_u64(), Some(n + 2 * cracked));
-    assert_eq!(json["cells"].as_u64(), Some(n + cracked));
-    let types: Vec<u64> = json["cell_types"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t.as_u64().unwrap())
-        .collect();
-    assert_eq!(types, vec![1, 3], "vertex and line cells");
+    let cell_types = |json: &serde_json::Value| -> Vec<u64> {
+        json["cell_types"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t.as_u64().unwrap())
+            .collect()
+    };
+    let particles = read_vtk(&[out.join(last_snapshot(&pvd)).to_str().unwrap()]);
+    assert_eq!(particles["points"].as_u64(), Some(n));
+    assert_eq!(particles["cells"].as_u64(), Some(n));
+    assert_eq!(cell_types(&particles), vec![1], "vertex cells only");
+    assert!(
+        particles["cell_arrays"]["crack"].is_null(),
+        "no crack data on particles"
+    );
+    let cracks_vtu = out.join(last_snapshot(&crack_pvd));
+    let cracks = read_vtk(&[cracks_vtu.to_str().unwrap()]);
+    assert_eq!(cracks["points"].as_u64(), Some(2 * cracked));
+    assert_eq!(cracks["cells"].as_u64(), Some(cracked));
+    assert_eq!(cell_types(&cracks), vec![3], "line cells only");
     for f in ["crack", "crack_mode", "crack_opening"] {
         assert_eq!(
-            json["cell_arrays"][f]["tuples"].as_u64(),
-            Some(n + cracked),
+            cracks["cell_arrays"][f]["tuples"].as_u64(),
+            Some(cracked),
             "{f}"
         );
     }
+    assert_eq!(
+        cracks["point_arrays"]["displacement"]["tuples"].as_u64(),
+        Some(2 * cracked)
+    );
+    // Before the crack starts, the crack file is an empty dataset.
+    let first = crack_pvd
+        .split("file=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap();
+    let empty = read_vtk(&[out.join(first).to_str().unwrap()]);
+    assert_eq!(empty["points"].as_u64(), Some(0));
 }

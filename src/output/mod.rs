@@ -29,4 +29,4 @@ pub use self::csv::{CsvSeries, CSV_FLOAT_PRECISION};
 pub use self::error::OutputError;
 pub use self::json::write_json_summary;
 pub use self::pvd::{format_timestep, PvdSeries};
-pub use self::vtu::{write_vtu, Compression, Field, Lines};
+pub use self::vtu::{write_lines_vtu, write_vtu, Compression, Field, Lines};

@@ -91,7 +91,48 @@ pub fn write_vtu(
     compression: Compression,
 ) -> Result<(), OutputError> {
     validate(path, points, fields, lines)?;
-    let vtk = build_model(points, fields, lines);
+    encode(path, build_model(points, fields, lines), compression)
+}
+
+/// Writes a dataset of line cells only (crack segments) to `path`
+/// (atomically): the points are `lines.points` (z = 0), each segment a
+/// `VTK_LINE` cell with `lines.cell_fields` as cell data, and
+/// `point_fields` (each `lines.points.len() * components` long) as point
+/// data. No segments give a valid empty grid (a step before the first
+/// crack). Validated like [`write_vtu`] before anything touches the disk.
+pub fn write_lines_vtu(
+    path: &Path,
+    lines: &Lines,
+    point_fields: &[Field],
+    compression: Compression,
+) -> Result<(), OutputError> {
+    validate(path, &[], &[], Some(lines))?;
+    check_fields(path, "point field", point_fields, lines.points.len())?;
+    let vtk = build_model(&[], point_fields, Some(lines));
+    encode_with(path, vtk, compression, |bytes| {
+        // vtkio leaves the piece's counts out when they are zero, which
+        // VTK's reader refuses; an empty dataset states them.
+        if lines.points.is_empty() {
+            let text = String::from_utf8_lossy(bytes).replacen(
+                "<Piece>",
+                "<Piece NumberOfPoints=\"0\" NumberOfCells=\"0\">",
+                1,
+            );
+            *bytes = text.into_bytes();
+        }
+    })
+}
+
+fn encode(path: &Path, vtk: Vtk, compression: Compression) -> Result<(), OutputError> {
+    encode_with(path, vtk, compression, |_| {})
+}
+
+fn encode_with(
+    path: &Path,
+    vtk: Vtk,
+    compression: Compression,
+    patch: impl FnOnce(&mut Vec<u8>),
+) -> Result<(), OutputError> {
     let (compressor, level) = compression.vtkio();
     let file = vtk
         .try_into_xml_format(compressor, level)
@@ -104,6 +145,7 @@ pub fn write_vtu(
         path: path.to_path_buf(),
         message: e.to_string(),
     })?;
+    patch(&mut bytes);
     bytes.push(b'\n');
     atomic_write(path, &bytes)
 }
@@ -239,9 +281,12 @@ fn build_model(points: &[[f64; 2]], fields: &[Field], lines: Option<&Lines>) -> 
     let mut types = vec![CellType::Vertex; n];
     types.resize(n + n_seg, CellType::Line);
 
+    // Point data over the particles, zero at the line points; with no
+    // particles (a lines-only dataset) the fields are the line points' own.
+    let zero_tuples = if n == 0 { 0 } else { n_line };
     let point = fields
         .iter()
-        .map(|f| attribute(f, &[], f.data, n_line))
+        .map(|f| attribute(f, &[], f.data, zero_tuples))
         .collect();
     // Cell data exists only when there are line cells; the vertex cells come first (zeros).
     let cell = cell_fields

@@ -91,9 +91,17 @@ impl Transpose {
     }
 
     /// The row-sum lumped L2 projection of a point field onto particle J,
-    /// s̄_J = Σ_g w_g N_J(X_g) s_g / Σ_g w_g N_J(X_g) over the points in J's
-    /// support, for K components at once (`value(g)`); None when the
-    /// support holds no weight.
+    /// s̄_J = Σ_g ω_g s_g / Σ_g ω_g with ω_g = w_g max(N_J(X_g), 0) over
+    /// the points in J's support, for K components at once (`value(g)`);
+    /// None when the support holds no weight.
+    ///
+    /// The weights are the row-sum lumped L2 projection's w_g N_J(X_g)
+    /// with the (small) negative lobes of the MLS function cut off, so s̄_J
+    /// is a convex combination of the point values: a projected component,
+    /// or any convex function of the tensor such as the von Mises stress,
+    /// never exceeds its largest value at the points J sees. J's support
+    /// respects the crack visibility (a point behind a cut crack has
+    /// N_J = 0), so values across an open crack never mix.
     pub fn lumped_average<const K: usize>(
         &self,
         rule: &IntegrationRule,
@@ -103,14 +111,14 @@ impl Transpose {
         let (mut acc, mut wsum) = ([0.0; K], 0.0);
         for k in self.start[j]..self.start[j + 1] {
             let g = self.point[k] as usize;
-            let w = rule.weights[g] * rule.shapes.n[self.entry[k] as usize];
+            let w = rule.weights[g] * rule.shapes.n[self.entry[k] as usize].max(0.0);
             let v = value(g);
             for c in 0..K {
                 acc[c] += w * v[c];
             }
             wsum += w;
         }
-        if wsum.abs() < f64::MIN_POSITIVE {
+        if wsum < f64::MIN_POSITIVE {
             return None;
         }
         Some(acc.map(|a| a / wsum))
@@ -213,6 +221,31 @@ impl Enrichment<'_> {
                 f[3] += s * q[1] * dn[1];
             }
         }
+    }
+
+    /// The enrichment's part of a field at X = `x` on row `row` of
+    /// `shapes`: Σ_J S_J(X) N_J(X) a_J over the cracked particles of the
+    /// row, with `a` the enriched unknowns (q for the displacement, q̇ for
+    /// the velocity). At a cracked particle's own position S = +1.
+    pub fn value_at(
+        &self,
+        shapes: &ShapeTable,
+        row: usize,
+        x: [f64; 2],
+        a: &[[f64; 2]],
+    ) -> [f64; 2] {
+        let mut out = [0.0; 2];
+        for e in shapes.range(row) {
+            let j = shapes.index[e] as usize;
+            let c = self.set.crack_of[j];
+            if c != u32::MAX {
+                let c = c as usize;
+                let s = self.set.side(c, self.particles[j], x) * shapes.n[e];
+                out[0] += s * a[c][0];
+                out[1] += s * a[c][1];
+            }
+        }
+        out
     }
 
     /// f_q,J = Σ_g S_J(X_g) P_g · (w_g ∇N_J(X_g)), in the fixed order of the transpose.
