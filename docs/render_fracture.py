@@ -39,6 +39,16 @@ from paraview.simple import (  # noqa: E402  (pvpython only)
 )
 
 
+def warped(source, scale):
+    """`source` moved by `scale` times its point field `displacement`."""
+    if scale == 0.0:
+        return source
+    w = WarpByVector(Input=source)
+    w.Vectors = ["POINTS", "displacement"]
+    w.ScaleFactor = scale
+    return w
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("out_dir")
@@ -83,12 +93,7 @@ def main():
         "sqrt(0.5*((stress_0-stress_4)^2+(stress_4-stress_8)^2+(stress_8-stress_0)^2)"
         "+3*stress_1^2)"
     )
-    shown = vm
-    if a.warp != 0.0:
-        shown = WarpByVector(Input=vm)
-        shown.Vectors = ["POINTS", "displacement"]
-        shown.ScaleFactor = a.warp
-    d = Show(shown, view)
+    d = Show(warped(vm, a.warp), view)
     d.SetRepresentationType("Points")
     d.PointSize = 4.0
     d.RenderPointsAsSpheres = 1
@@ -107,14 +112,9 @@ def main():
 
     if os.path.isfile(cracks_pvd):
         cracks = PVDReader(FileName=cracks_pvd)
-        crack_shown = cracks
-        if a.warp != 0.0:
-            crack_shown = WarpByVector(Input=cracks)
-            crack_shown.Vectors = ["POINTS", "displacement"]
-            crack_shown.ScaleFactor = a.warp
-        c = Show(crack_shown, view)
+        c = Show(warped(cracks, a.warp), view)
         c.SetRepresentationType("Wireframe")
-        ColorBy(c, None)
+        c.ColorArrayName = ["POINTS", ""]
         c.AmbientColor = [0.85, 0.1, 0.1]
         c.DiffuseColor = [0.85, 0.1, 0.1]
         c.LineWidth = 3.0
