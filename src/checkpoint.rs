@@ -23,9 +23,10 @@ use std::path::{Path, PathBuf};
 use crate::material::PointOutput;
 
 /// Version of the checkpoint format: 2 added the plastic work and the
-/// adiabatic temperatures, 3 the adaptive step's smallest stretch (older
-/// checkpoints are refused with their version).
-pub const FORMAT_VERSION: u32 = 3;
+/// adiabatic temperatures, 3 the adaptive step's smallest stretch, 4 the
+/// hashes of the histories written so far (older checkpoints are refused
+/// with their version).
+pub const FORMAT_VERSION: u32 = 4;
 const MAGIC: &[u8; 8] = b"CPMCKPT\0";
 
 /// Why a checkpoint cannot be used.
@@ -45,6 +46,14 @@ pub enum CheckpointError {
         /// What is wrong.
         reason: String,
     },
+    /// Writing a checkpoint failed (disk full, permissions): an output
+    /// failure.
+    Write {
+        /// File or folder.
+        path: PathBuf,
+        /// Cause.
+        reason: String,
+    },
     /// No checkpoint in the folder.
     None {
         /// Folder searched.
@@ -58,6 +67,13 @@ impl std::fmt::Display for CheckpointError {
             CheckpointError::Io { path, error } => write!(f, "{}: {error}", path.display()),
             CheckpointError::Invalid { path, reason } => {
                 write!(f, "{}: not a usable checkpoint: {reason}", path.display())
+            }
+            CheckpointError::Write { path, reason } => {
+                write!(
+                    f,
+                    "{}: writing the checkpoint failed: {reason}",
+                    path.display()
+                )
             }
             CheckpointError::None { dir } => {
                 write!(
@@ -253,9 +269,9 @@ pub fn write(
     payload: &[u8],
 ) -> Result<PathBuf, CheckpointError> {
     let d = dir(out);
-    std::fs::create_dir_all(&d).map_err(|error| CheckpointError::Io {
+    std::fs::create_dir_all(&d).map_err(|error| CheckpointError::Write {
         path: d.clone(),
-        error,
+        reason: error.to_string(),
     })?;
     let mut bytes = Vec::with_capacity(payload.len() + 36);
     bytes.extend_from_slice(MAGIC);
@@ -265,7 +281,7 @@ pub fn write(
     bytes.extend_from_slice(payload);
     bytes.extend_from_slice(&fnv1a(payload).to_le_bytes());
     let path = d.join(format!("ckpt_{step:09}.bin"));
-    crate::output::atomic_write(&path, &bytes).map_err(|e| CheckpointError::Invalid {
+    crate::output::atomic_write(&path, &bytes).map_err(|e| CheckpointError::Write {
         path: path.clone(),
         reason: e.to_string(),
     })?;

@@ -27,7 +27,12 @@ impl Error {
             Error::Run(RunError::Build(_)) => 2,
             Error::Run(RunError::Numerical(..)) => 3,
             Error::Run(RunError::Newton(..)) => 3,
+            Error::Run(RunError::Checkpoint(crate::checkpoint::CheckpointError::Write {
+                ..
+            })) => 4,
             Error::Run(RunError::Checkpoint(_)) => 2,
+            Error::Run(RunError::Locked(_)) => 2,
+            Error::Run(RunError::RestartRefused { .. }) => 2,
             Error::Run(RunError::Interrupted { .. }) => 130,
             Error::Run(RunError::OutputExists(_)) => 2,
             Error::Run(RunError::Output(_)) => 4,

@@ -111,6 +111,34 @@ enum Command {
     },
 }
 
+/// `cpm run FILE [--set K=V]... --restart DIR`, each argument quoted for a
+/// POSIX shell where it needs it (the overrides are part of the problem
+/// hash, so a resume must repeat them).
+fn resume_command(file: &std::path::Path, set: &[String], dir: &std::path::Path) -> String {
+    fn quote(a: &str) -> String {
+        let plain = !a.is_empty()
+            && a.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+        if plain {
+            a.to_string()
+        } else {
+            format!("'{}'", a.replace('\'', "'\\''"))
+        }
+    }
+    let mut parts = vec![
+        "cpm".to_string(),
+        "run".to_string(),
+        quote(&file.to_string_lossy()),
+    ];
+    for s in set {
+        parts.push("--set".into());
+        parts.push(quote(s));
+    }
+    parts.push("--restart".into());
+    parts.push(quote(&dir.to_string_lossy()));
+    parts.join(" ")
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli.command) {
@@ -253,8 +281,14 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                 eprintln!("cpm: stopping at the next explicit step with a checkpoint (again to abort now)");
             });
             let p = cpm::scene::check_with(&file, &set)?;
+            let dir = restart
+                .clone()
+                .or_else(|| out.clone())
+                .unwrap_or_else(|| PathBuf::from(&p.output.dir));
+            let resume_command = resume_command(&file, &set, &dir);
             let opts = cpm::run::RunOptions {
                 restart: restart.is_some(),
+                resume_command,
                 out: restart.or(out),
                 force,
                 progress: !quiet && std::io::stderr().is_terminal(),

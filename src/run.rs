@@ -32,6 +32,17 @@ pub enum RunError {
     Output(output::OutputError),
     /// The output folder already holds a result and `--force` was not given.
     OutputExists(PathBuf),
+    /// Another cpm run holds the output folder's lock.
+    Locked(PathBuf),
+    /// `--restart` cannot resume from this folder: it is not an output
+    /// folder, its run is complete, or its files do not match the
+    /// checkpoint.
+    RestartRefused {
+        /// The folder (or path) given.
+        dir: PathBuf,
+        /// Why.
+        reason: String,
+    },
     /// The run became unstable or a material point failed; the last good
     /// state was written.
     Numerical(NumericalFailure, PathBuf),
@@ -43,10 +54,14 @@ pub enum RunError {
         step: usize,
         /// Time reached [s].
         time: f64,
-        /// The checkpoint written.
-        checkpoint: PathBuf,
+        /// The checkpoint written (None: the scene cannot be restarted, so
+        /// none was written).
+        checkpoint: Option<PathBuf>,
         /// The output folder (to pass to --restart).
         out: PathBuf,
+        /// How to resume: the command line (with the run's `--set`
+        /// overrides), or why the scene cannot be resumed.
+        resume: String,
     },
     /// The quasi-static phase failed (Newton divergence after all
     /// cut-backs, a factorisation or a material failure); the converged load
@@ -66,11 +81,36 @@ impl std::fmt::Display for RunError {
             ),
             RunError::Numerical(e, dir) => write!(f, "{e}; last good state written to {}", dir.display()),
             RunError::Checkpoint(e) => write!(f, "{e}"),
-            RunError::Interrupted { step, time, checkpoint, out } => write!(
+            RunError::Locked(dir) => write!(
                 f,
-                "interrupted at step {step} (t = {time:.6e} s); checkpoint {} written, the .pvd lists every snapshot so far; resume with: cpm run FILE --restart {}",
+                "{}: another cpm run is writing to this output folder (it holds {}); wait for it to end or choose another --out",
+                dir.display(),
+                dir.join(LOCK_FILE).display()
+            ),
+            RunError::RestartRefused { dir, reason } => {
+                write!(f, "{}: cannot restart: {reason}", dir.display())
+            }
+            RunError::Interrupted {
+                step,
+                time,
+                checkpoint: Some(checkpoint),
+                resume,
+                ..
+            } => write!(
+                f,
+                "interrupted at step {step} (t = {time:.6e} s); checkpoint {} written, the .pvd lists every snapshot so far; resume with: {resume}",
                 checkpoint.display(),
-                out.display()
+            ),
+            RunError::Interrupted {
+                step,
+                time,
+                checkpoint: None,
+                out,
+                resume,
+            } => write!(
+                f,
+                "interrupted at step {step} (t = {time:.6e} s); no checkpoint written: {resume}; {} lists every snapshot so far",
+                out.join("particles.pvd").display()
             ),
             RunError::Newton(e, dir) => write!(
                 f,
@@ -102,6 +142,137 @@ pub struct RunOptions {
     pub verbose: bool,
     /// Resume from the newest checkpoint in the output folder.
     pub restart: bool,
+    /// The command that resumes this run from its output folder, as the
+    /// interrupt message prints it (main.rs builds it from the file, the
+    /// `--set` overrides, which are part of the problem hash, and the
+    /// folder; empty: a generic hint).
+    pub resume_command: String,
+}
+
+/// The output folder's lock file: held (an exclusive advisory lock) for
+/// the whole run, and by `--force` while it clears an old result.
+pub const LOCK_FILE: &str = ".cpm.lock";
+
+/// Takes the exclusive lock of `out` (created if missing); the lock lasts
+/// while the returned file is open, and the operating system releases it
+/// if the process dies.
+fn lock_output(out: &Path) -> Result<std::fs::File, RunError> {
+    let path = out.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| RunError::Output(output::OutputError::io(&path, "open the lock file", e)))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(RunError::Locked(out.to_path_buf())),
+        Err(std::fs::TryLockError::Error(e)) => Err(RunError::Output(output::OutputError::io(
+            &path,
+            "lock the output folder",
+            e,
+        ))),
+    }
+}
+
+/// Why a scene cannot be checkpointed and restarted yet (None: it can).
+/// One place for the refusal of `--restart` and for the interrupt path,
+/// which then writes no checkpoint it could not use.
+fn restart_unsupported(model: &Model) -> Option<&'static str> {
+    if model
+        .heat
+        .as_ref()
+        .is_some_and(|h| h.mode == crate::problem::schema::HeatMode::Diffusive)
+    {
+        return Some("--restart is not supported with heat.mode = \"diffusive\" yet (the ARKODE state is not checkpointed)");
+    }
+    if model.growth.is_some() || model.impactor.is_some() {
+        return Some("--restart is not supported with fracture.growth or an [impactor] yet (the grown cracks and the impactor state are not checkpointed)");
+    }
+    None
+}
+
+/// The folder given to `--restart` must be an output folder whose run has
+/// not completed.
+fn check_restart_target(out: &Path) -> Result<(), RunError> {
+    let refuse = |reason: String| RunError::RestartRefused {
+        dir: out.to_path_buf(),
+        reason,
+    };
+    if out.is_file() {
+        return Err(refuse("this is a file, not an output folder".into()));
+    }
+    if !out.is_dir() {
+        return Err(refuse("no such output folder".into()));
+    }
+    let summary = out.join("summary.json");
+    if !out.join("energies.csv.partial").exists() && summary.is_file() {
+        let status = std::fs::read_to_string(&summary)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .and_then(|v| v["status"].as_str().map(str::to_string));
+        if let Some(status) = status {
+            return Err(refuse(format!(
+                "its run has already ended (summary.json: \"{status}\"); nothing to resume (run again with --force to start over)"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// FNV-1a of the first `len` bytes of `path` (None: shorter or unreadable).
+fn prefix_hash(path: &Path, len: u64) -> Option<u64> {
+    let bytes = std::fs::read(path).ok()?;
+    (bytes.len() as u64 >= len).then(|| crate::checkpoint::fnv1a(&bytes[..len as usize]))
+}
+
+/// A restart's folder must hold what the checkpoint was written with: the
+/// `.partial` histories up to the checkpointed length with the same bytes
+/// (FNV-1a), and every snapshot the series lists (and its crack file).
+fn verify_folder(out: &Path, d: &DriverState, cracks: bool) -> Result<(), RunError> {
+    let refuse = |reason: String| RunError::RestartRefused {
+        dir: out.to_path_buf(),
+        reason,
+    };
+    let histories = [
+        ("energies.csv.partial", d.csv_len, d.csv_hash, true),
+        ("heat.csv.partial", d.heat_len, d.heat_hash, d.heat_len > 0),
+    ];
+    for (name, len, hash, needed) in histories {
+        if !needed {
+            continue;
+        }
+        let path = out.join(name);
+        let size = std::fs::metadata(&path).map(|m| m.len()).ok();
+        match size {
+            None => return Err(refuse(format!("{name} is missing (the checkpoint continues it)"))),
+            Some(n) if n < len => {
+                return Err(refuse(format!(
+                    "{name} holds {n} bytes, the checkpoint was written after {len}: the history was truncated"
+                )))
+            }
+            _ => {}
+        }
+        if prefix_hash(&path, len) != Some(hash) {
+            return Err(refuse(format!(
+                "{name} does not hold the rows the checkpoint was written with (a damaged file, or a checkpoint copied from another run folder)"
+            )));
+        }
+    }
+    for (_, file) in &d.entries {
+        let mut names = vec![file.clone()];
+        if cracks {
+            names.push(file.replacen("particles_", "cracks_", 1));
+        }
+        for name in names {
+            if !out.join(&name).is_file() {
+                return Err(refuse(format!(
+                    "{name}, listed by the checkpoint's series, is missing (a checkpoint copied from another run folder?)"
+                )));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// What a finished run reports.
@@ -764,6 +935,10 @@ struct DriverState {
     csv_len: u64,
     heat_rows: usize,
     heat_len: u64,
+    /// FNV-1a of energies.csv.partial's first `csv_len` bytes (and of
+    /// heat.csv.partial's first `heat_len`), for the restart's check.
+    csv_hash: u64,
+    heat_hash: u64,
     entries: Vec<(f64, String)>,
     quasi_static: Option<serde_json::Value>,
 }
@@ -783,6 +958,8 @@ fn save_checkpoint(
     w.u64(d.csv_len);
     w.u64(d.heat_rows as u64);
     w.u64(d.heat_len);
+    w.u64(d.csv_hash);
+    w.u64(d.heat_hash);
     w.u64(d.entries.len() as u64);
     for (t, f) in &d.entries {
         w.f64(*t);
@@ -826,6 +1003,8 @@ fn load_checkpoint(
             let csv_len = r.u64()?;
             let heat_rows = r.u64()? as usize;
             let heat_len = r.u64()?;
+            let csv_hash = r.u64()?;
+            let heat_hash = r.u64()?;
             let n = r.u64()? as usize;
             let mut entries = Vec::new();
             for _ in 0..n.min(1 << 24) {
@@ -840,6 +1019,8 @@ fn load_checkpoint(
                 csv_len,
                 heat_rows,
                 heat_len,
+                csv_hash,
+                heat_hash,
                 entries,
                 quasi_static: serde_json::from_str(&qs).ok(),
             })
@@ -871,10 +1052,12 @@ fn clear_result(out: &Path) {
     };
     for e in rd.filter_map(|e| e.ok()) {
         let name = e.file_name().to_string_lossy().to_string();
-        let ours = (name.starts_with("particles_") && name.ends_with(".vtu"))
+        let ours = ((name.starts_with("particles_") || name.starts_with("cracks_"))
+            && name.ends_with(".vtu"))
             || matches!(
                 name.as_str(),
                 "particles.pvd"
+                    | "cracks.pvd"
                     | "energies.csv"
                     | "cracks.csv"
                     | "crack_speed.png"
@@ -899,12 +1082,18 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(&p.output.dir));
-    if !opts.restart && out.join("particles.pvd").exists() && !opts.force {
-        return Err(RunError::OutputExists(out));
+    if opts.restart {
+        check_restart_target(&out)?;
     }
     std::fs::create_dir_all(&out).map_err(|e| {
         RunError::Output(output::OutputError::io(&out, "create the output folder", e))
     })?;
+    // Held until `run` returns: a second run into the same folder, or a
+    // --force into a folder whose run is going, is refused.
+    let _lock = lock_output(&out)?;
+    if !opts.restart && out.join("particles.pvd").exists() && !opts.force {
+        return Err(RunError::OutputExists(out));
+    }
     if !opts.restart {
         clear_result(&out);
     }
@@ -920,22 +1109,9 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
     if model.heat.as_ref().is_some_and(|h| h.only) {
         return run_conduction(p, opts, model, info, &out, t0);
     }
-    if model
-        .heat
-        .as_ref()
-        .is_some_and(|h| h.mode == crate::problem::schema::HeatMode::Diffusive)
-        && opts.restart
-    {
-        return Err(RunError::Build(scene::BuildError::Heat(
-            "--restart is not supported with heat.mode = \"diffusive\" yet (the ARKODE state is not checkpointed)"
-                .into(),
-        )));
-    }
-    if opts.restart && (model.growth.is_some() || model.impactor.is_some()) {
-        return Err(RunError::Build(scene::BuildError::Restart(
-            "--restart is not supported with fracture.growth or an [impactor] yet (the grown cracks and the impactor state are not checkpointed)"
-                .into(),
-        )));
+    let unsupported = restart_unsupported(&model);
+    if let (true, Some(why)) = (opts.restart, unsupported) {
+        return Err(RunError::Build(scene::BuildError::Restart(why.into())));
     }
     let csv_path = out.join("energies.csv");
     const COLUMNS: [&str; 6] = [
@@ -949,6 +1125,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
         let mut solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, preloaded)
             .map_err(|e| RunError::Numerical(e, out.clone()))?;
         let (d, path) = load_checkpoint(&out, hash, &mut solver, opts.verbose)?;
+        verify_folder(&out, &d, solver.model.cracks.is_some())?;
         if opts.verbose {
             eprintln!(
                 "cpm: resuming from {} (step {}, t = {:.4e} s)",
@@ -1007,6 +1184,8 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
             csv_len: 0,
             heat_rows: 0,
             heat_len: 0,
+            csv_hash: 0,
+            heat_hash: 0,
             entries: Vec::new(),
             quasi_static,
         };
@@ -1108,12 +1287,35 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
             d.next_checkpoint_time += p.output.checkpoint_interval;
         }
         let stop = interrupted();
+        if stop && unsupported.is_some() {
+            // No checkpoint that a restart would refuse: the snapshots and
+            // histories so far stay, and the message says why.
+            csv.flushed_len()?;
+            if let Some(h) = heat_csv.as_mut() {
+                h.flushed_len()?;
+            }
+            if let Some(b) = &bar {
+                b.abandon();
+            }
+            return Err(RunError::Interrupted {
+                step: solver.step,
+                time: solver.time,
+                checkpoint: None,
+                out: out.clone(),
+                resume: format!(
+                    "this scene cannot be resumed: {}",
+                    unsupported.unwrap_or_default()
+                ),
+            });
+        }
         if (by_steps || by_time || stop) && !finished(&solver) {
             d.csv_rows = csv.rows();
             d.csv_len = csv.flushed_len()?;
+            d.csv_hash = prefix_hash(&out.join("energies.csv.partial"), d.csv_len).unwrap_or(0);
             if let Some(h) = heat_csv.as_mut() {
                 d.heat_rows = h.rows();
                 d.heat_len = h.flushed_len()?;
+                d.heat_hash = prefix_hash(&out.join("heat.csv.partial"), d.heat_len).unwrap_or(0);
             }
             d.entries = series.entries().to_vec();
             let path = save_checkpoint(&out, hash, &solver, &d)?;
@@ -1121,11 +1323,17 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                 if let Some(b) = &bar {
                     b.abandon();
                 }
+                let resume = if opts.resume_command.is_empty() {
+                    format!("cpm run FILE --restart {}", out.display())
+                } else {
+                    opts.resume_command.clone()
+                };
                 return Err(RunError::Interrupted {
                     step: solver.step,
                     time: solver.time,
-                    checkpoint: path,
+                    checkpoint: Some(path),
                     out: out.clone(),
+                    resume,
                 });
             }
         }
@@ -1217,6 +1425,26 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
                 } else {
                     0.0
                 };
+            // Snapshots written after the last good state (the monitor flags
+            // a state one step after it was written) are not part of the
+            // result: unlisted and removed.
+            let late: Vec<String> = series
+                .entries()
+                .iter()
+                .filter(|e| e.0 > t_good * (1.0 + 1e-12))
+                .map(|e| e.1.clone())
+                .collect();
+            if !late.is_empty() {
+                series.truncate_after(t_good * (1.0 + 1e-12));
+                series.rewrite()?;
+                for f in &late {
+                    let _ = std::fs::remove_file(out.join(f));
+                    let _ = std::fs::remove_file(out.join(f.replacen("particles_", "cracks_", 1)));
+                }
+                if solver.model.cracks.is_some() {
+                    write_crack_pvd(&series)?;
+                }
+            }
             let listed = series
                 .entries()
                 .last()

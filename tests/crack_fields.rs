@@ -139,9 +139,8 @@ fn beside_the_faces(
             let from_tip = ((xj[0] - tip[0]).powi(2) + (xj[1] - tip[1]).powi(2)).sqrt();
             // A notch tip (the grown crack's origin) concentrates stress
             // like a crack tip: its boundary particles are not crack faces.
-            let off_notch = notch_tip.map_or(true, |t| {
-                ((xk[0] - t[0]).powi(2) + (xk[1] - t[1]).powi(2)).sqrt() > 2.0 * H
-            });
+            let off_notch = notch_tip
+                .is_none_or(|t| ((xk[0] - t[0]).powi(2) + (xk[1] - t[1]).powi(2)).sqrt() > 2.0 * H);
             (d < H && xj[0] > 4.0 * H && from_tip > 4.0 * H && off_notch)
                 .then_some((k, set.normal[c]))
         })

@@ -20,11 +20,17 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The Kalthoff elastic scene with checkpoints every 25 steps (≈ 500 steps in all).
 fn kalthoff_file(dir: &Path) -> PathBuf {
+    elastic(dir, 25)
+}
+
+/// The elastic Kalthoff scene (1 mm, about 500 steps, a second or two)
+/// with checkpoints every `every` steps (0: none).
+fn elastic(dir: &Path, every: usize) -> PathBuf {
     let text = std::fs::read_to_string(root().join("problems/kalthoff_winkler_elastic.toml"))
         .unwrap()
         .replace(
             "compression = \"lz4\"",
-            "compression = \"lz4\"\ncheckpoint_every = 25",
+            &format!("compression = \"lz4\"\ncheckpoint_every = {every}"),
         );
     let f = dir.join("kw.toml");
     std::fs::write(&f, text).unwrap();
@@ -35,22 +41,28 @@ fn cpm() -> Command {
     Command::new(env!("CARGO_BIN_EXE_cpm"))
 }
 
-fn wait_for_checkpoint(out: &Path, child: &mut std::process::Child) -> bool {
+/// Waits until `ready()` or the child ends (false then).
+fn wait_until(child: &mut std::process::Child, ready: impl Fn() -> bool) -> bool {
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(120) {
-        if !cpm::checkpoint::list(out).is_empty() {
+        if ready() {
             return true;
         }
         if let Ok(Some(_)) = child.try_wait() {
             return false;
         }
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(2));
     }
     false
 }
 
-/// Starts `cpm run FILE --out OUT -q` and waits for its first checkpoint.
-fn start_until_checkpoint(file: &Path, out: &Path, stderr: Stdio) -> std::process::Child {
+/// Starts `cpm run FILE --out OUT -q ARGS` and waits for its first checkpoint.
+fn start_until_checkpoint(
+    file: &Path,
+    out: &Path,
+    stderr: Stdio,
+    args: &[&str],
+) -> std::process::Child {
     let mut child = cpm()
         .args([
             "run",
@@ -59,11 +71,12 @@ fn start_until_checkpoint(file: &Path, out: &Path, stderr: Stdio) -> std::proces
             out.to_str().unwrap(),
             "-q",
         ])
+        .args(args)
         .stderr(stderr)
         .spawn()
         .unwrap();
     assert!(
-        wait_for_checkpoint(out, &mut child),
+        wait_until(&mut child, || !cpm::checkpoint::list(out).is_empty()),
         "no checkpoint appeared before the run ended"
     );
     child
@@ -126,7 +139,7 @@ fn kill_restart_matches(dir: &Path, file: &Path, marker: &str) {
         .status()
         .unwrap();
     assert!(st.success());
-    let mut child = start_until_checkpoint(file, &b, Stdio::null());
+    let mut child = start_until_checkpoint(file, &b, Stdio::null(), &[]);
     child.kill().unwrap(); // SIGKILL
     let _ = child.wait();
     assert!(
@@ -154,7 +167,7 @@ fn sigint_writes_a_checkpoint_and_says_how_to_resume() {
     let dir = scratch("int");
     let file = kalthoff_file(&dir);
     let out = dir.join("out");
-    let child = start_until_checkpoint(&file, &out, Stdio::piped());
+    let child = start_until_checkpoint(&file, &out, Stdio::piped(), &[]);
     let before = cpm::checkpoint::list(&out);
     let st = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -192,7 +205,7 @@ fn damaged_checkpoints_are_refused() {
     let dir = scratch("bad");
     let file = kalthoff_file(&dir);
     let out = dir.join("out");
-    let mut child = start_until_checkpoint(&file, &out, Stdio::null());
+    let mut child = start_until_checkpoint(&file, &out, Stdio::null(), &[]);
     child.kill().unwrap();
     let _ = child.wait();
     let list = cpm::checkpoint::list(&out);
@@ -348,5 +361,365 @@ fn adaptive_step_run_restarts_bit_identically() {
         "block.toml",
     );
     kill_restart_matches(&dir, &file, "energies.csv");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// The output folder as a user meets it when things go wrong (issue 16's
+// list): an interrupt on a scene that cannot restart, restarts into a
+// folder that does not match the checkpoint, two runs into one folder, a
+// checkpoint that cannot be written, restarts of finished folders and of
+// files, the last snapshot after a numerical failure, and the resume hint.
+// Each asserts the exit code and the message.
+
+fn run(args: &[&str]) -> (Option<i32>, String) {
+    let o = cpm().args(args).output().unwrap();
+    (o.status.code(), String::from_utf8_lossy(&o.stderr).into())
+}
+
+/// `cpm run FILE --restart PATH -q`: exit code and stderr.
+fn restart_quiet(file: &Path, path: &Path) -> (Option<i32>, String) {
+    run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--restart",
+        path.to_str().unwrap(),
+        "-q",
+    ])
+}
+
+fn sigint(child: &std::process::Child) {
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}
+
+fn killed_after_checkpoint(file: &Path, out: &Path) {
+    let mut child = start_until_checkpoint(file, out, Stdio::null(), &[]);
+    child.kill().unwrap(); // SIGKILL
+    let _ = child.wait();
+}
+
+/// Failure 1: SIGINT on a growth run stopped with a checkpoint and a
+/// resume hint that `--restart` then refused. Now: exit 130, no
+/// checkpoint, and the message says the scene cannot be resumed.
+#[test]
+fn sigint_on_a_growth_run_promises_no_restart() {
+    let dir = scratch("growth-int");
+    let out = dir.join("out");
+    let file = root().join("problems/kalthoff_winkler.toml");
+    let mut child = cpm()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(wait_until(&mut child, || {
+        std::fs::read_to_string(out.join("particles.pvd"))
+            .is_ok_and(|t| t.matches("<DataSet").count() >= 2)
+    }));
+    sigint(&child);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(
+        err.contains("no checkpoint written") && err.contains("cannot be resumed"),
+        "{err}"
+    );
+    assert!(err.contains("fracture.growth"), "names the cause: {err}");
+    assert!(!err.contains("resume with"), "{err}");
+    assert!(cpm::checkpoint::list(&out).is_empty());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 2a: a restart with energies.csv.partial truncated completed
+/// with NUL bytes in energies.csv. Now: exit 2, the file named.
+#[test]
+fn restart_refuses_a_truncated_history() {
+    let dir = scratch("trunc");
+    let file = elastic(&dir, 25);
+    let out = dir.join("out");
+    killed_after_checkpoint(&file, &out);
+    let partial = out.join("energies.csv.partial");
+    let len = std::fs::metadata(&partial).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&partial)
+        .unwrap()
+        .set_len(len / 3)
+        .unwrap();
+    let (code, err) = restart_quiet(&file, &out);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("cannot restart")
+            && err.contains("energies.csv.partial")
+            && err.contains("truncated"),
+        "{err}"
+    );
+    assert!(!out.join("energies.csv").exists(), "nothing looks complete");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 2b: a checkpoint of the same problem copied from another run
+/// folder completed with .pvd entries whose files do not exist. Now: exit
+/// 2, what is missing named.
+#[test]
+fn restart_refuses_a_checkpoint_from_another_folder() {
+    let dir = scratch("copied");
+    let file = elastic(&dir, 25);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    killed_after_checkpoint(&file, &a);
+    // b: the checkpoints of a, and a shorter history of its own.
+    std::fs::create_dir_all(b.join("checkpoints")).unwrap();
+    for ck in cpm::checkpoint::list(&a) {
+        std::fs::copy(&ck, b.join("checkpoints").join(ck.file_name().unwrap())).unwrap();
+    }
+    std::fs::write(
+        b.join("energies.csv.partial"),
+        "time,kinetic,internal,external,total,balance\n",
+    )
+    .unwrap();
+    let (code, err) = restart_quiet(&file, &b);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("cannot restart") && err.contains("energies.csv.partial"),
+        "{err}"
+    );
+    // The same history bytes but no snapshots: the listed .vtu is named.
+    std::fs::copy(
+        a.join("energies.csv.partial"),
+        b.join("energies.csv.partial"),
+    )
+    .unwrap();
+    let (code, err) = restart_quiet(&file, &b);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("particles_000000.vtu") && err.contains("missing"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 3: two runs into one folder mixed their files; --force into a
+/// running folder deleted its files. Now the second is refused (exit 2,
+/// the lock named) and the first completes untouched.
+#[test]
+fn a_running_folder_is_locked() {
+    let dir = scratch("lock");
+    let file = elastic(&dir, 0);
+    let out = dir.join("out");
+    let mut first = cpm()
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(wait_until(&mut first, || out
+        .join("particles.pvd")
+        .exists()));
+    for extra in [&[][..], &["--force"][..]] {
+        let mut args = vec![
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+        ];
+        args.extend_from_slice(extra);
+        let (code, err) = run(&args);
+        assert_eq!(code, Some(2), "{extra:?}: {err}");
+        assert!(
+            err.contains("another cpm run is writing to this output folder")
+                && err.contains(".cpm.lock"),
+            "{extra:?}: {err}"
+        );
+    }
+    let o = first.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"completed\""));
+    // Every listed snapshot exists (nothing was deleted under the run).
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    for f in pvd.split("file=\"").skip(1) {
+        let name = f.split('"').next().unwrap();
+        assert!(out.join(name).exists(), "{name} listed but missing");
+    }
+    // Once it has ended the folder is free again (--force works).
+    let (code, err) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--force",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 4a: a checkpoint that cannot be written exited 2 ("not a
+/// usable checkpoint"). It is an output failure: exit 4, named. (Where
+/// the checkpoint folder should be there is a file: the write fails as on
+/// a full disk, through the same error path.)
+#[test]
+fn a_checkpoint_that_cannot_be_written_is_an_output_failure() {
+    let dir = scratch("ckwrite");
+    let file = elastic(&dir, 25);
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("checkpoints"), "in the way").unwrap();
+    let (code, err) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code, Some(4), "{err}");
+    assert!(
+        err.contains("writing the checkpoint failed") && err.contains("checkpoints"),
+        "{err}"
+    );
+    assert!(!err.contains("not a usable checkpoint"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 4b: --restart on a completed folder or on a regular file exited
+/// 4. Now exit 2 with what is wrong.
+#[test]
+fn restart_of_a_finished_folder_or_a_file_is_refused() {
+    let dir = scratch("done");
+    let file = elastic(&dir, 100);
+    let out = dir.join("out");
+    let (code, err) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err) = restart_quiet(&file, &out);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("already ended") && err.contains("completed"),
+        "{err}"
+    );
+    let (code, err) = restart_quiet(&file, &file);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("is a file, not an output folder"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 6: after a numerical failure the last .pvd entry was the state
+/// the monitor flagged. Now it is the last good state (the step before
+/// the failure), and no unlisted snapshot is left.
+#[test]
+fn after_a_blow_up_the_last_snapshot_is_the_last_good_state() {
+    let dir = scratch("blowup");
+    let out = dir.join("out");
+    let file = root().join("problems/kalthoff_winkler_elastic.toml");
+    let (code, err) = run(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+        "--set",
+        "time.safety=1.5",
+        "--set",
+        "output.interval=1e-7",
+    ]);
+    assert_eq!(code, Some(3), "{err}");
+    // "numerical failure at step N (t = T s)"
+    let t_fail: f64 = err
+        .split("(t = ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no failure time in {err}"));
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).unwrap();
+    let entries: Vec<(f64, String)> = pvd
+        .split("timestep=\"")
+        .skip(1)
+        .map(|s| {
+            let t = s.split('"').next().unwrap().parse().unwrap();
+            let f = s
+                .split("file=\"")
+                .nth(1)
+                .unwrap()
+                .split('"')
+                .next()
+                .unwrap()
+                .to_string();
+            (t, f)
+        })
+        .collect();
+    let last = entries.last().unwrap().0;
+    // The pvd prints 10 significant digits: 1e-9 relative.
+    assert!(
+        last < t_fail * (1.0 - 1e-9),
+        "last snapshot at {last:e}, failure at {t_fail:e}"
+    );
+    let listed: Vec<&str> = entries.iter().map(|e| e.1.as_str()).collect();
+    for e in std::fs::read_dir(&out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        if name.starts_with("particles_") {
+            assert!(
+                listed.contains(&name.as_str()),
+                "{name} written but not listed"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Failure 7: the resume hint left out the `--set` overrides, which are
+/// part of the problem hash, so following it was refused as "a different
+/// problem file". Now the hint is the whole command, and it works.
+#[test]
+fn the_resume_hint_repeats_the_overrides_and_works() {
+    let dir = scratch("hint");
+    let file = elastic(&dir, 25);
+    let out = dir.join("out");
+    let child = start_until_checkpoint(
+        &file,
+        &out,
+        Stdio::piped(),
+        &["--set", "time.safety=0.7", "--set", "meta.title=\"a b\""],
+    );
+    sigint(&child);
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    let hint = err
+        .split("resume with: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no hint in {err}"))
+        .lines()
+        .next()
+        .unwrap();
+    assert!(
+        hint.contains("--set time.safety=0.7") && hint.contains("--restart"),
+        "{hint}"
+    );
+    // Run the hint through a shell, as a user would paste it.
+    let exe = env!("CARGO_BIN_EXE_cpm");
+    let cmd = hint.replacen("cpm ", &format!("{exe} "), 1);
+    let o = Command::new("sh").args(["-c", &cmd]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{cmd}: {err}");
+    assert!(out.join("energies.csv").exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

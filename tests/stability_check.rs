@@ -141,7 +141,7 @@ fn elastic_waves_leave_every_point_stable() {
         let mut lowest = f64::INFINITY;
         while s.step < info.steps {
             s.step().unwrap();
-            if s.step % 5 == 0 {
+            if s.step.is_multiple_of(5) {
                 lowest = lowest.min(s.stability.iter().cloned().fold(f64::INFINITY, f64::min));
             }
         }

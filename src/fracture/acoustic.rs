@@ -193,7 +193,7 @@ pub fn check_towards(a: &Tangent2, limit: f64, reference: [f64; 2]) -> Stability
         }
         let t = [-theta.sin(), theta.cos()];
         let along = (t[0] * reference[0] + t[1] * reference[1]).abs();
-        if best.map_or(true, |b| along > b.2) {
+        if best.is_none_or(|b| along > b.2) {
             best = Some((theta, det, along));
         }
     }

@@ -159,7 +159,7 @@ impl CsvSeries {
         self.line.push('\n');
         self.write_line()?;
         self.rows += 1;
-        if self.rows % self.flush_every == 0 {
+        if self.rows.is_multiple_of(self.flush_every) {
             self.flush()?;
         }
         Ok(())

@@ -128,6 +128,12 @@ impl PvdSeries {
         self.next_index = self.entries.len();
     }
 
+    /// Rewrites the `.pvd` for the current entries (atomically), e.g. after
+    /// [`PvdSeries::truncate_after`].
+    pub fn rewrite(&self) -> Result<(), OutputError> {
+        atomic_write(&self.pvd_path(), self.to_xml().as_bytes())
+    }
+
     /// The `.pvd` document for the current entries.
     pub fn to_xml(&self) -> String {
         let mut s = String::from(

@@ -791,12 +791,12 @@ impl Explicit {
         self.step += 1;
         self.forces()?;
         if let Some(every) = self.model.growth.as_ref().map(|g| g.every) {
-            if self.step % every == 0 {
+            if self.step.is_multiple_of(every) {
                 self.grow_cracks()?;
             }
         }
         let every = self.model.stability_every;
-        if every > 0 && self.step % every == 0 {
+        if every > 0 && self.step.is_multiple_of(every) {
             self.check_stability()?;
         }
         self.heat()?;

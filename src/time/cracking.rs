@@ -199,13 +199,13 @@ impl Explicit {
                         continue;
                     }
                     if let Some(hit) = self.stability_loss(g, front_dir)? {
-                        if found.map_or(true, |f: (f64, [f64; 2], Mode)| hit.0 > f.0) {
+                        if found.is_none_or(|f: (f64, [f64; 2], Mode)| hit.0 > f.0) {
                             found = Some(hit);
                         }
                     }
                 }
                 if let Some((score, normal, mode)) = found.or_else(|| self.tensile(i)) {
-                    if best.as_ref().map_or(true, |b| score > b.score) {
+                    if best.as_ref().is_none_or(|b| score > b.score) {
                         best = Some(Candidate {
                             particle: i,
                             score,
