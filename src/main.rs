@@ -249,8 +249,8 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
             Ok(())
         }
         Command::Info { file, json, set } => {
-            let p = cpm::scene::check_with(&file, &set)?;
-            let (_, info) = cpm::scene::build(&p, true)?;
+            let (p, prepared) = cpm::scene::check_prepared(&file, &set)?;
+            let (_, info) = cpm::scene::build_prepared(&p, prepared)?;
             if json {
                 println!(
                     "{}",
@@ -280,7 +280,7 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                 }
                 eprintln!("cpm: stopping at the next explicit step with a checkpoint (again to abort now)");
             });
-            let p = cpm::scene::check_with(&file, &set)?;
+            let (p, prepared) = cpm::scene::check_prepared(&file, &set)?;
             let dir = restart
                 .clone()
                 .or_else(|| out.clone())
@@ -294,7 +294,7 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                 progress: !quiet && std::io::stderr().is_terminal(),
                 verbose: !quiet,
             };
-            let r = cpm::run::run(&p, &opts)?;
+            let r = cpm::run::run_prepared(&p, prepared, &opts)?;
             if !quiet {
                 eprintln!(
                     "cpm: done: {} steps to t = {:.4e} s in {:.2} s ({:.1} ns per particle-step), energy balance: max excess {:.2e}, final {:+.2e} of the input; results in {}",

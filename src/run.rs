@@ -1078,6 +1078,18 @@ fn clear_result(out: &Path) {
 /// Runs a problem to its end time, or resumes it from its newest checkpoint
 /// (`opts.restart`).
 pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
+    let prepared = scene::preflight(p).map_err(RunError::Build)?;
+    run_prepared(p, prepared, opts)
+}
+
+/// [`run`] with the scene's particles already made (and checked) by
+/// [`scene::preflight`] or [`scene::check_prepared`]: nothing is written
+/// before those checks have passed.
+pub fn run_prepared(
+    p: &Problem,
+    prepared: scene::Prepared,
+    opts: &RunOptions,
+) -> Result<RunReport, RunError> {
     let out = opts
         .out
         .clone()
@@ -1099,7 +1111,7 @@ pub fn run(p: &Problem, opts: &RunOptions) -> Result<RunReport, RunError> {
     }
     let hash = crate::checkpoint::problem_hash(p);
     let t0 = Instant::now();
-    let (model, info) = scene::build(p, true).map_err(RunError::Build)?;
+    let (model, info) = scene::build_prepared(p, prepared).map_err(RunError::Build)?;
     if opts.verbose {
         eprintln!(
             "cpm: {} particles, {} integration points, dt = {:.4e} s ({} x critical {:.4e} s), {} steps",

@@ -81,6 +81,9 @@ pub enum BuildError {
         estimate: u64,
         /// Available bytes.
         available: u64,
+        /// The scene already uses lumped mass (the message then does not
+        /// suggest it).
+        lumped: bool,
     },
 }
 
@@ -98,11 +101,16 @@ impl std::fmt::Display for BuildError {
                 f,
                 "{key}: selects no boundary particle (is the segment on the boundary? raise its tolerance)"
             ),
-            BuildError::Memory { estimate, available } => write!(
+            BuildError::Memory {
+                estimate,
+                available,
+                lumped,
+            } => write!(
                 f,
-                "the scene needs about {:.2} GiB but only {:.2} GiB are available: coarsen particles.spacing or use mass = \"lumped\"",
+                "the scene needs about {:.2} GiB but only {:.2} GiB are available: coarsen particles.spacing{}",
                 *estimate as f64 / (1u64 << 30) as f64,
-                *available as f64 / (1u64 << 30) as f64
+                *available as f64 / (1u64 << 30) as f64,
+                if *lumped { "" } else { " or use discretization.mass = \"lumped\"" }
             ),
         }
     }
@@ -600,6 +608,57 @@ fn growth_settings(p: &Problem, h: f64) -> crate::fracture::GrowthSettings {
 /// `check_memory`: refuse before allocating when the estimate exceeds the
 /// available memory.
 pub fn build(p: &Problem, check_memory: bool) -> Result<(Model, SceneInfo), BuildError> {
+    build_prepared(p, particles_of(p, check_memory)?)
+}
+
+/// What [`preflight`] made: the domain, the memory estimate and the
+/// particles, for [`build_prepared`] (so a run that was checked does not
+/// generate its particles twice).
+pub struct Prepared {
+    domain: Domain,
+    estimate: u64,
+    particles: geometry::ParticleSet,
+}
+
+/// [`build`] from a [`preflight`]'s result.
+pub fn build_prepared(p: &Problem, prepared: Prepared) -> Result<(Model, SceneInfo), BuildError> {
+    let Prepared {
+        domain,
+        estimate,
+        particles,
+    } = prepared;
+    let h = p.particles.spacing;
+    build_on(
+        p,
+        domain,
+        estimate,
+        particles.positions,
+        particles.on_boundary,
+        h,
+    )
+}
+
+/// What [`build`] checks before it allocates anything large, without
+/// building the model: the geometry, the memory estimate against the
+/// available memory, the particle arrangement (a spacing larger than the
+/// body), and that every boundary condition and symmetry plane selects
+/// particles in each phase. `cpm check` and `cpm run` (before it touches
+/// the output folder) call it, so a file `check` accepts does not fail in
+/// `run`'s set-up for these reasons.
+pub fn preflight(p: &Problem) -> Result<Prepared, BuildError> {
+    let prepared = particles_of(p, true)?;
+    let h = p.particles.spacing;
+    let set = &prepared.particles;
+    constraint_rows(p, &set.positions, &set.on_boundary, h, Phase::Explicit)?;
+    if p.quasi_static.is_some() {
+        constraint_rows(p, &set.positions, &set.on_boundary, h, Phase::QuasiStatic)?;
+    }
+    Ok(prepared)
+}
+
+/// The domain, the memory estimate (refused when `check_memory` and it
+/// exceeds the available memory) and the particles.
+fn particles_of(p: &Problem, check_memory: bool) -> Result<Prepared, BuildError> {
     let dom = domain(p)?;
     let estimate = memory_estimate(p, dom.area());
     if check_memory {
@@ -608,6 +667,7 @@ pub fn build(p: &Problem, check_memory: bool) -> Result<(Model, SceneInfo), Buil
                 return Err(BuildError::Memory {
                     estimate,
                     available,
+                    lumped: p.discretization.mass == ps::MassKind::Lumped,
                 });
             }
         }
@@ -629,8 +689,22 @@ pub fn build(p: &Problem, check_memory: bool) -> Result<(Model, SceneInfo), Buil
             error,
         }
     })?;
-    let particles = set.positions;
-    let on_boundary = set.on_boundary;
+    Ok(Prepared {
+        domain: dom,
+        estimate,
+        particles: set,
+    })
+}
+
+/// [`build`] from the particles on.
+fn build_on(
+    p: &Problem,
+    dom: Domain,
+    estimate: u64,
+    particles: Vec<[f64; 2]>,
+    on_boundary: Vec<bool>,
+    h: f64,
+) -> Result<(Model, SceneInfo), BuildError> {
     let d = &p.discretization;
     let mls = MlsParams {
         shape: match d.support {
@@ -1075,24 +1149,34 @@ pub fn check_with(
     path: &std::path::Path,
     overrides: &[String],
 ) -> Result<Problem, crate::problem::ProblemError> {
+    check_prepared(path, overrides).map(|(p, _)| p)
+}
+
+/// [`check_with`], handing back the particles it generated for
+/// [`build_prepared`].
+pub fn check_prepared(
+    path: &std::path::Path,
+    overrides: &[String],
+) -> Result<(Problem, Prepared), crate::problem::ProblemError> {
     let p = crate::problem::load_with(path, overrides)?;
-    match domain(&p) {
-        Ok(_) => Ok(p),
-        Err(BuildError::Geometry { key, error }) => Err(crate::problem::ProblemError::new(
+    let diagnostic = |key: String, message: String| {
+        crate::problem::ProblemError::new(
             path.display().to_string(),
-            vec![crate::problem::Diagnostic::new(
-                key,
-                error.to_string(),
-                None,
-            )],
+            vec![crate::problem::Diagnostic::new(key, message, None)],
+        )
+    };
+    match preflight(&p) {
+        Ok(prepared) => Ok((p, prepared)),
+        Err(BuildError::Geometry { key, error }) => Err(diagnostic(key, error.to_string())),
+        // The message already starts with its key.
+        Err(BuildError::EmptyBoundary { key }) => Err(diagnostic(
+            key,
+            "selects no boundary particle (is the segment on the boundary? raise its tolerance)"
+                .into(),
         )),
-        Err(e) => Err(crate::problem::ProblemError::new(
-            path.display().to_string(),
-            vec![crate::problem::Diagnostic::new(
-                "geometry",
-                e.to_string(),
-                None,
-            )],
-        )),
+        Err(e @ BuildError::Memory { .. }) => {
+            Err(diagnostic("particles.spacing".into(), e.to_string()))
+        }
+        Err(e) => Err(diagnostic("geometry".into(), e.to_string())),
     }
 }

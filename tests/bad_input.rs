@@ -32,8 +32,12 @@ fn load_no_panic(path: &Path) -> Result<Problem, ProblemError> {
     catch_unwind(|| load(path)).unwrap_or_else(|_| panic!("{}: load panicked", path.display()))
 }
 
+/// What `cpm check` reports: the file's validation, then the scene's
+/// preflight (geometry, particles, boundary selection, memory).
 fn error_text(path: &Path) -> String {
-    match load_no_panic(path) {
+    let checked = catch_unwind(|| cpm::scene::check(path))
+        .unwrap_or_else(|_| panic!("{}: check panicked", path.display()));
+    match checked {
         Ok(_) => panic!("{}: loaded without error", path.display()),
         Err(e) => e.to_string(),
     }

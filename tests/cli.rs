@@ -560,3 +560,35 @@ fn crack_outputs_csv_summary_and_vtk_lines() {
     let empty = read_vtk(&[out.join(first).to_str().unwrap()]);
     assert_eq!(empty["points"].as_u64(), Some(0));
 }
+
+/// Issue 16, failure 5: `check` said ok for files that `run` rejected once
+/// it built the scene (a boundary segment that selects no particle, a
+/// spacing larger than the body, an impossible memory demand), and `run`
+/// left an empty output folder. Now `check` refuses them (the corpus test
+/// above asserts the messages), and `run` refuses them with the same
+/// `FILE: key: …` message before it creates anything.
+#[test]
+fn run_refuses_what_check_refuses_before_writing() {
+    let dir = scratch("preflight");
+    for name in [
+        "boundary_selects_nothing",
+        "spacing_larger_than_body",
+        "memory_too_large",
+    ] {
+        let file = root().join(format!("tests/bad_problems/{name}.toml"));
+        let (code, _, check_err) = cpm(&["check", file.to_str().unwrap()]);
+        assert_eq!(code, Some(2), "{name}: {check_err}");
+        let out = dir.join(name);
+        let (code, _, err) = cpm(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(2), "{name}: {err}");
+        assert!(err.contains(&format!("{name}.toml: ")), "{name}: {err}");
+        assert_eq!(err, check_err, "{name}: run and check say the same");
+        assert!(!out.exists(), "{name}: run created {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
