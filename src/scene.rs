@@ -37,6 +37,14 @@ impl Region for Domain {
     fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         Domain::bounding_box(self)
     }
+    fn boundary_edges_in_box(
+        &self,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        out: &mut Vec<([f64; 2], [f64; 2])>,
+    ) {
+        Domain::edges_in_box(self, lo, hi, out)
+    }
 }
 
 impl Visibility for Domain {

@@ -7,9 +7,16 @@
 //!
 //! * **Gauss** (the accurate default): the bounding box is tiled by square
 //!   cells whose side divides it exactly; each cell carries an n×n
-//!   Gauss–Legendre rule; points outside the material are dropped. Cells
-//!   within half a diagonal of the boundary are split 2×2 first, which halves the
-//!   error of the stair-cased boundary. Aligned rectangles are integrated exactly.
+//!   Gauss–Legendre rule. Cells within half a diagonal of the boundary are
+//!   split 2×2 first. A (sub-)cell that no boundary edge crosses is wholly
+//!   inside or outside and keeps its n×n rule or none. A sub-cell that a
+//!   boundary edge crosses is integrated on cell ∩ material exactly (for the
+//!   polygonal boundary): it is cut into vertical slabs at every boundary
+//!   vertex and every crossing of the cell sides, each slab into trapezoids
+//!   between the boundary chords that span it, and each material trapezoid
+//!   gets an n×n collapsed Gauss rule ([`cut_cell_points`]). All points are
+//!   strictly inside the material and all weights positive; Σ w_g is the
+//!   polygonal area to round-off.
 //! * **Nodal / SCNI** (Chen, Wu, Yoon & You 2001, IJNME 50:435): one point per
 //!   particle L, weight A_L = area of its smoothing cell Ω_L (Voronoi cell ∩
 //!   body), and the smoothed gradient
@@ -34,6 +41,17 @@ pub trait Region: Sync {
     fn distance_to_boundary(&self, x: [f64; 2]) -> f64;
     /// Bounding box (lower-left, upper-right).
     fn bounding_box(&self) -> ([f64; 2], [f64; 2]);
+    /// Appends to `out` every boundary edge (a, b) that may meet the box
+    /// `[lo, hi]` (a superset is fine; each edge at most once). A region
+    /// that reports none is integrated by the point test alone (a staircase
+    /// of the cut cells).
+    fn boundary_edges_in_box(
+        &self,
+        _lo: [f64; 2],
+        _hi: [f64; 2],
+        _out: &mut Vec<([f64; 2], [f64; 2])>,
+    ) {
+    }
 }
 
 /// Integration points, weights and the shape table at them.
@@ -121,9 +139,18 @@ pub fn gauss_points(region: &dyn Region, cell: f64, order: usize) -> (Vec<[f64; 
             let (sx, sy) = (hx / split as f64, hy / split as f64);
             let mut pts = Vec::new();
             let mut wts = Vec::new();
+            let mut segs = Vec::new();
             for b in 0..split {
                 for a in 0..split {
                     let o = [x0[0] + a as f64 * sx, x0[1] + b as f64 * sy];
+                    if split > 1 {
+                        let top = [o[0] + sx, o[1] + sy];
+                        segs.clear();
+                        region.boundary_edges_in_box(o, top, &mut segs);
+                        if cut_cell_points(region, o, top, &segs, &gx, &gw, &mut pts, &mut wts) {
+                            continue;
+                        }
+                    }
                     for (q, &wq) in gw.iter().enumerate() {
                         for (p, &wp) in gw.iter().enumerate() {
                             let x = [
@@ -152,6 +179,146 @@ pub fn gauss_points(region: &dyn Region, cell: f64, order: usize) -> (Vec<[f64; 
         weights.extend(w);
     }
     (points, weights)
+}
+
+/// Clips the segment a–b to the box `[lo, hi]` (Liang–Barsky); `None` when
+/// nothing of positive length is left.
+fn clip_to_box(
+    a: [f64; 2],
+    b: [f64; 2],
+    lo: [f64; 2],
+    hi: [f64; 2],
+) -> Option<([f64; 2], [f64; 2])> {
+    let d = [b[0] - a[0], b[1] - a[1]];
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        for (p, q) in [(-d[k], a[k] - lo[k]), (d[k], hi[k] - a[k])] {
+            if p == 0.0 {
+                if q < 0.0 {
+                    return None;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+    }
+    (t1 > t0).then(|| {
+        (
+            [a[0] + t0 * d[0], a[1] + t0 * d[1]],
+            [a[0] + t1 * d[0], a[1] + t1 * d[1]],
+        )
+    })
+}
+
+/// Gauss points on `[lo, hi] ∩ material` when boundary edges cross the
+/// box; returns `false` (and adds nothing) when none does, i.e. the box is
+/// wholly inside or outside.
+///
+/// The edges are clipped to the box. An edge *crosses* the box when the
+/// midpoint of its clipped part lies farther than `tol = 10⁻⁹ · size` from
+/// all four sides (an edge lying along a side, or touching a corner, does
+/// not). Then, with the abscissae x₀ = lo_x < x₁ < … < x_m = hi_x of the box
+/// sides and of every clipped endpoint, each slab [x_k, x_{k+1}] contains no
+/// boundary vertex, so the clipped edges that span it are straight lines
+/// y = ℓ_j(x) that do not cross inside it (the boundary is simple). Sorted
+/// by height and bracketed by the box's bottom and top, consecutive lines
+/// bound trapezoids T = {x_k ≤ x ≤ x_{k+1}, ℓ_lo(x) ≤ y ≤ ℓ_hi(x)}, each
+/// wholly material or void (decided at its centre). A material trapezoid
+/// gets the collapsed n×n rule
+/// ```text
+/// x = x_k + (x_{k+1} − x_k)(1 + ξ_p)/2,   y = ℓ_lo(x) + (ℓ_hi(x) − ℓ_lo(x))(1 + ξ_q)/2,
+/// w = w_p w_q (x_{k+1} − x_k)/2 · (ℓ_hi(x) − ℓ_lo(x))/2,
+/// ```
+/// whose Jacobian is linear in ξ_p: exact for polynomials of degree
+/// 2n − 2 in x and y on T (the area for every n ≥ 1), with every point
+/// strictly inside T.
+#[allow(clippy::too_many_arguments)]
+pub fn cut_cell_points(
+    region: &dyn Region,
+    lo: [f64; 2],
+    hi: [f64; 2],
+    edges: &[([f64; 2], [f64; 2])],
+    gx: &[f64],
+    gw: &[f64],
+    pts: &mut Vec<[f64; 2]>,
+    wts: &mut Vec<f64>,
+) -> bool {
+    let size = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+    let tol = 1e-9 * size;
+    let mut segs: Vec<([f64; 2], [f64; 2])> = Vec::new();
+    let mut crosses = false;
+    for &(a, b) in edges {
+        if let Some((p, q)) = clip_to_box(a, b, lo, hi) {
+            let m = [0.5 * (p[0] + q[0]), 0.5 * (p[1] + q[1])];
+            let inner = m[0] - lo[0] > tol
+                && hi[0] - m[0] > tol
+                && m[1] - lo[1] > tol
+                && hi[1] - m[1] > tol;
+            crosses |= inner;
+            // Order by x (vertical pieces only add abscissae).
+            segs.push(if p[0] <= q[0] { (p, q) } else { (q, p) });
+        }
+    }
+    if !crosses {
+        return false;
+    }
+    let mut xs: Vec<f64> = vec![lo[0], hi[0]];
+    for &(p, q) in &segs {
+        for x in [p[0], q[0]] {
+            if x - lo[0] > tol && hi[0] - x > tol {
+                xs.push(x);
+            }
+        }
+    }
+    xs.sort_by(f64::total_cmp);
+    xs.dedup_by(|b, a| *b - *a <= tol);
+    // Lines y = y_a + (y_b − y_a)(x − x_a)/(x_b − x_a) over a slab.
+    let mut lines: Vec<(f64, f64)> = Vec::new();
+    for w in xs.windows(2) {
+        let (xa, xb) = (w[0], w[1]);
+        if xb - xa <= tol {
+            continue;
+        }
+        lines.clear();
+        lines.push((lo[1], lo[1]));
+        for &(p, q) in &segs {
+            let dx = q[0] - p[0];
+            if dx <= tol || p[0] > xa + tol || q[0] < xb - tol {
+                continue;
+            }
+            let at = |x: f64| (p[1] + (q[1] - p[1]) * (x - p[0]) / dx).clamp(lo[1], hi[1]);
+            lines.push((at(xa), at(xb)));
+        }
+        lines.push((hi[1], hi[1]));
+        lines.sort_by(|l, u| (l.0 + l.1).total_cmp(&(u.0 + u.1)));
+        for k in 0..lines.len() - 1 {
+            let (l, u) = (lines[k], lines[k + 1]);
+            if (u.0 - l.0) + (u.1 - l.1) <= tol {
+                continue;
+            }
+            let centre = [0.5 * (xa + xb), 0.25 * (l.0 + l.1 + u.0 + u.1)];
+            if !region.contains(centre) {
+                continue;
+            }
+            for (p, &wp) in gw.iter().enumerate() {
+                let s = 0.5 * (1.0 + gx[p]);
+                let x = xa + (xb - xa) * s;
+                let ylo = l.0 + (l.1 - l.0) * s;
+                let yhi = u.0 + (u.1 - u.0) * s;
+                for (q, &wq) in gw.iter().enumerate() {
+                    let y = ylo + (yhi - ylo) * 0.5 * (1.0 + gx[q]);
+                    pts.push([x, y]);
+                    wts.push(0.25 * (xb - xa) * (yhi - ylo) * wp * wq);
+                }
+            }
+        }
+    }
+    true
 }
 
 /// Builds the Gauss integration rule.

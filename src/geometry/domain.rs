@@ -239,6 +239,21 @@ fn validate_polygon(item: Item, verts: &[Point]) -> Result<Vec<Point>, GeometryE
     Ok(v)
 }
 
+/// A validated polygon with the vertices closer than `resolution` merged
+/// ([`super::particles::merge_close_vertices`]: corners kept), so that a densely
+/// sampled curve is represented at the same resolution as a circle hole; the polygon
+/// as given if the merged one would not be simple.
+fn merged(item: Item, v: Vec<Point>, resolution: f64) -> Vec<Point> {
+    let m = super::particles::merge_close_vertices(&v, resolution);
+    if m.len() == v.len() {
+        return v;
+    }
+    match validate_polygon(item, &m) {
+        Ok(m) => m,
+        Err(_) => v,
+    }
+}
+
 #[inline]
 fn key(p: Point) -> (u64, u64) {
     ((p[0] + 0.0).to_bits(), (p[1] + 0.0).to_bits())
@@ -323,7 +338,11 @@ impl Domain {
         if !(resolution > 0.0 && resolution.is_finite()) {
             return Err(GeometryError::InvalidResolution { value: resolution });
         }
-        let outer = validate_polygon(Item::Outer, &outer)?;
+        let outer = merged(
+            Item::Outer,
+            validate_polygon(Item::Outer, &outer)?,
+            resolution,
+        );
         let (olo, ohi) = bbox_of(&outer);
         let extent = (ohi[0] - olo[0]).max(ohi[1] - olo[1]);
         let mut shapes: Vec<Vec<Point>> = vec![outer.clone()];
@@ -406,7 +425,11 @@ impl Domain {
                         .collect()
                 }
                 Hole::Polygon { vertices } => {
-                    let v = validate_polygon(Item::Hole(i), vertices)?;
+                    let v = merged(
+                        Item::Hole(i),
+                        validate_polygon(Item::Hole(i), vertices)?,
+                        resolution,
+                    );
                     for &p in &v {
                         if !point_in_polygon(p, &outer) || distance_to_polygon(p, &outer) == 0.0 {
                             return Err(GeometryError::HoleOutside {
@@ -530,6 +553,19 @@ impl Domain {
     /// caps are inscribed polygons, so the area is slightly *larger* than the exact one).
     pub fn area(&self) -> f64 {
         self.area
+    }
+
+    /// Appends every boundary edge registered in an edge-grid cell that overlaps the box
+    /// `[lo, hi]` (a superset of the edges meeting the box), each once.
+    pub fn edges_in_box(&self, lo: Point, hi: Point, out: &mut Vec<(Point, Point)>) {
+        let mut ids: Vec<usize> = Vec::new();
+        self.grid.any_in_box(lo, hi, |e| {
+            ids.push(e);
+            false
+        });
+        ids.sort_unstable();
+        ids.dedup();
+        out.extend(ids.into_iter().map(|e| self.edges[e]));
     }
 
     /// Axis-aligned bounding box `(lower_left, upper_right)` of the material boundary.

@@ -65,10 +65,9 @@ const POISSON_K: usize = 30;
 /// Generates particles in `domain` at nominal `spacing`.
 ///
 /// **Boundary particles** (first in the output, `on_boundary = true`): along every
-/// boundary loop, each edge from `v_k` to `v_{k+1}` is split into
-/// `n = max(1, ceil(len/spacing))` equal parts and the points `v_k + (v_{k+1}-v_k) j/n`,
-/// `j = 0..n`, are emitted, so every polygon corner (including all notch-cap and hole
-/// vertices) is a particle and no point is emitted twice.
+/// boundary loop at about `spacing`, corners (turn ≥ 60°) and notch apexes always
+/// included, vertices closer than the spacing merged, see [`boundary_particles`]; no
+/// point is emitted twice.
 ///
 /// **Regular**: the lattice `lower_left + spacing (i, j)` over the bounding box; a lattice
 /// point is kept if it is inside the material and its distance to the boundary is
@@ -127,16 +126,9 @@ pub fn generate_particles(
         }
     }
     let mut out = ParticleSet::default();
+    let apexes: Vec<Point> = domain.notches().iter().map(|n| n.apex()).collect();
     for lp in domain.boundary_loops() {
-        for k in 0..lp.len() {
-            let (a, b) = (lp[k], lp[(k + 1) % lp.len()]);
-            let n = ((dist(a, b) / spacing - 1e-9).ceil() as usize).max(1);
-            for j in 0..n {
-                let t = j as f64 / n as f64;
-                out.positions
-                    .push([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
-            }
-        }
+        boundary_particles(lp, &apexes, spacing, &mut out.positions);
     }
     out.on_boundary = vec![true; out.positions.len()];
     let interior = match arrangement {
@@ -166,6 +158,136 @@ pub fn generate_particles(
         .resize(out.positions.len() + interior.len(), false);
     out.positions.extend(interior);
     Ok(out)
+}
+
+/// Turning angle at or above which a boundary vertex is a corner (and always a particle).
+pub const CORNER_ANGLE_DEG: f64 = 60.0;
+/// Largest piece, in spacings, that the vertex merging of [`boundary_particles`] forms.
+const MERGE_REACH: f64 = 1.25;
+/// Shortest last piece before an anchor, in spacings, that the merging keeps.
+const MERGE_TAIL: f64 = 0.5;
+
+/// The vertices kept by the merging rule of [`boundary_particles`] on a run with
+/// arc-length coordinates `s` (first and last always kept): from the current vertex,
+/// the farthest vertex with `s_j − s_cur ≤ 1.25 h`; if that one is closer than `0.5 h`
+/// (a short edge before a long one), the next vertex instead; if none is within reach,
+/// the next vertex. A last piece shorter than `0.5 h` is merged into the one before.
+pub(crate) fn keep_vertices(s: &[f64], spacing: f64) -> Vec<usize> {
+    let m = s.len() - 1;
+    let mut kept = vec![0usize];
+    let mut cur = 0;
+    while cur < m {
+        let mut j = cur + 1;
+        while j < m && s[j + 1] - s[cur] <= MERGE_REACH * spacing {
+            j += 1;
+        }
+        if j < m && s[j] - s[cur] < MERGE_TAIL * spacing {
+            j += 1;
+        }
+        kept.push(j);
+        cur = j;
+    }
+    if kept.len() > 2 && s[m] - s[kept[kept.len() - 2]] < MERGE_TAIL * spacing {
+        let last = kept.len() - 2;
+        kept.remove(last);
+    }
+    kept
+}
+
+/// The input polygon `poly` (closed) with the vertices closer than `spacing` merged by
+/// the rule of [`boundary_particles`] (corners turning by ≥ 60° kept): the polygonal
+/// representation of a densely sampled curve at the resolution of the arcs.
+pub(crate) fn merge_close_vertices(poly: &[Point], spacing: f64) -> Vec<Point> {
+    let n = poly.len();
+    let anchors: Vec<usize> = (0..n).filter(|&k| is_anchor(poly, k, &[])).collect();
+    let anchors = if anchors.is_empty() { vec![0] } else { anchors };
+    let mut out = Vec::with_capacity(n);
+    for (ai, &a0) in anchors.iter().enumerate() {
+        let a1 = anchors[(ai + 1) % anchors.len()];
+        let len = if a1 > a0 { a1 - a0 } else { a1 + n - a0 };
+        let mut s = vec![0.0; len + 1];
+        for j in 1..=len {
+            s[j] = s[j - 1] + dist(poly[(a0 + j - 1) % n], poly[(a0 + j) % n]);
+        }
+        let kept = keep_vertices(&s, spacing);
+        out.extend(kept[..kept.len() - 1].iter().map(|&j| poly[(a0 + j) % n]));
+    }
+    out
+}
+
+/// Whether vertex `k` of the closed loop `lp` is an anchor: a corner (the boundary
+/// turns by at least [`CORNER_ANGLE_DEG`]) or a notch apex.
+fn is_anchor(lp: &[Point], k: usize, apexes: &[Point]) -> bool {
+    let n = lp.len();
+    let (a, b, c) = (lp[(k + n - 1) % n], lp[k], lp[(k + 1) % n]);
+    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - b[0], c[1] - b[1]]);
+    let turn = (u[0] * v[1] - u[1] * v[0])
+        .atan2(u[0] * v[0] + u[1] * v[1])
+        .abs();
+    turn >= (CORNER_ANGLE_DEG - 1e-6).to_radians() || apexes.contains(&b)
+}
+
+/// Boundary particles of one closed loop at about `spacing`, whatever the spacing of
+/// the loop's vertices.
+///
+/// * **Anchors** — corners (turning angle ≥ 60°) and notch apexes — are always
+///   particles. A loop without anchors (a circle hole) is anchored at its first vertex.
+/// * Between two consecutive anchors the loop is a polyline with arc-length
+///   coordinates `s_0 = 0 < s_1 < … < s_m = L`. Starting from the anchor, the next kept
+///   vertex is the farthest one with `s_j − s_cur ≤ 1.25 h`, or the next vertex if even
+///   that one is farther; when the last piece before the next anchor would be shorter
+///   than `0.5 h`, the last kept vertex is dropped (merged into the previous piece).
+///   Vertices closer than the spacing are thus skipped, and vertices at the spacing
+///   or farther apart are all kept.
+/// * Each piece between kept vertices (length `ℓ`, measured along the loop) is split
+///   into `n = max(1, round(ℓ / h))` equal arc-length parts, the points placed on the
+///   loop itself, so the spacing along the boundary lies in `[2h/3, 1.5h)` except for
+///   pieces shorter than the spacing between two anchors.
+///
+/// For a polygon whose edges are multiples of the spacing (a rectangle at its lattice
+/// pitch) this gives the points `v_k + (v_{k+1} − v_k) j/n` of every edge, as before.
+pub fn boundary_particles(lp: &[Point], apexes: &[Point], spacing: f64, out: &mut Vec<Point>) {
+    let n = lp.len();
+    if n == 0 {
+        return;
+    }
+    let anchors: Vec<usize> = (0..n).filter(|&k| is_anchor(lp, k, apexes)).collect();
+    let anchors = if anchors.is_empty() { vec![0] } else { anchors };
+    for (ai, &a0) in anchors.iter().enumerate() {
+        let a1 = anchors[(ai + 1) % anchors.len()];
+        // The run of vertices from anchor a0 to anchor a1 (the whole loop if one anchor).
+        let len = if a1 > a0 { a1 - a0 } else { a1 + n - a0 };
+        let run: Vec<Point> = (0..=len).map(|j| lp[(a0 + j) % n]).collect();
+        let mut s = vec![0.0; run.len()];
+        for j in 1..run.len() {
+            s[j] = s[j - 1] + dist(run[j - 1], run[j]);
+        }
+        let kept = keep_vertices(&s, spacing);
+        for w in kept.windows(2) {
+            let (k0, k1) = (w[0], w[1]);
+            let l = s[k1] - s[k0];
+            let parts = ((l / spacing).round() as usize).max(1);
+            let mut seg = k0;
+            for p in 0..parts {
+                let target = s[k0] + l * p as f64 / parts as f64;
+                while seg + 1 < k1 && s[seg + 1] <= target {
+                    seg += 1;
+                }
+                let (a, b) = (run[seg], run[seg + 1]);
+                let el = s[seg + 1] - s[seg];
+                let t = if p == 0 || el <= 0.0 {
+                    0.0
+                } else {
+                    ((target - s[seg]) / el).clamp(0.0, 1.0)
+                };
+                out.push(if t == 0.0 {
+                    a
+                } else {
+                    [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]
+                });
+            }
+        }
+    }
 }
 
 fn regular(domain: &Domain, spacing: f64) -> Vec<Point> {
