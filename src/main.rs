@@ -209,6 +209,9 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
         }
         Command::Check { file, set } => {
             let p = cpm::scene::check_with(&file, &set)?;
+            for w in cpm::scene::boundary_warnings(&p)? {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             println!(
                 "{}: ok ({})",
                 file.display(),
@@ -222,6 +225,9 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
         }
         Command::Info { file, json, set } => {
             let p = cpm::scene::check_with(&file, &set)?;
+            for w in cpm::scene::boundary_warnings(&p)? {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             let (_, info) = cpm::scene::build(&p, true)?;
             if json {
                 println!(
@@ -253,6 +259,11 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                 eprintln!("cpm: stopping at the next explicit step with a checkpoint (again to abort now)");
             });
             let p = cpm::scene::check_with(&file, &set)?;
+            if !quiet {
+                for w in cpm::scene::boundary_warnings(&p)? {
+                    eprintln!("warning: {}: {w}", file.display());
+                }
+            }
             let opts = cpm::run::RunOptions {
                 restart: restart.is_some(),
                 out: restart.or(out),

@@ -943,6 +943,60 @@ pub fn build(p: &Problem, check_memory: bool) -> Result<(Model, SceneInfo), Buil
     Ok((model, info))
 }
 
+/// Distance, in spacings, below which two mutually visible particles next to the
+/// boundary make `check`, `info` and `run` warn.
+pub const CLOSE_WARNING: f64 = 0.4;
+/// Distance, in spacings, below which they are an error: the MLS moment matrix of a
+/// pair closer than 10⁻³ h is singular to about six digits.
+pub const CLOSE_ERROR: f64 = 1e-3;
+
+/// Warnings about the particle arrangement near the boundary (see
+/// [`geometry::close_boundary_pairs`]), one line each, naming the key
+/// `particles.spacing`, the value and the place; an error when two visible
+/// particles (nearly) coincide.
+pub fn boundary_warnings(p: &Problem) -> Result<Vec<String>, BuildError> {
+    let dom = domain(p)?;
+    let h = p.particles.spacing;
+    let arrangement = match p.particles.arrangement {
+        ps::Arrangement::Regular => geometry::Arrangement::Regular,
+        ps::Arrangement::Jittered => geometry::Arrangement::Jittered {
+            amplitude: p.particles.jitter,
+            seed: p.particles.seed,
+        },
+        ps::Arrangement::Unstructured => geometry::Arrangement::Unstructured {
+            seed: p.particles.seed,
+        },
+    };
+    let set = geometry::generate_particles(&dom, h, &arrangement).map_err(|error| {
+        BuildError::Geometry {
+            key: "particles".into(),
+            error,
+        }
+    })?;
+    let pairs = geometry::close_boundary_pairs(&dom, &set, h, CLOSE_WARNING);
+    let Some(&(i, j, d)) = pairs.first() else {
+        return Ok(Vec::new());
+    };
+    let (a, b) = (set.positions[i], set.positions[j]);
+    if d < CLOSE_ERROR * h {
+        return Err(BuildError::Geometry {
+            key: "particles.spacing".into(),
+            error: GeometryError::InvalidParticles {
+                index: j,
+                detail: format!(
+                    "boundary particles at {a:?} and {b:?} are {d:.3e} m apart ({:.1e} of the spacing {h:e} m): a boundary feature is far smaller than the spacing",
+                    d / h
+                ),
+            },
+        });
+    }
+    Ok(vec![format!(
+        "particles.spacing = {h:e}: {} pairs of particles near the boundary are closer than {CLOSE_WARNING} h; the closest, {d:.3e} m ({:.2} h) apart, at {a:?} and {b:?}: a boundary feature (corners closer than the spacing, a short edge between corners, a notch cap) is smaller than the spacing, so the integration near it is under-resolved and the stress there is not reliable; refine the spacing or simplify the boundary",
+        pairs.len(),
+        d / h
+    )])
+}
+
 /// The initial temperature T₀ + Σ perturbations at X [K].
 pub fn initial_temperature(heat: &ps::Heat, t0: f64, x: [f64; 2]) -> f64 {
     let coord = |a: ps::Axis| match a {

@@ -77,15 +77,18 @@ fn prescribed_velocity_is_exact_at_the_particles() {
     let t = s.time;
     let tr = 1.0e-6;
     // The midpoint sum of the ramp is exact for a linear ramp except in the
-    // step containing t_r: error ≤ v̄ Δt²/(8 t_r) ~ 1e-3 of the displacement.
+    // step containing t_r: error ≤ v̄ Δt²/(8 t_r) (2.9e-7 m, 5e-3 of the
+    // displacement at Δt = 3.78e-7 s; measured 1.5e-7 m). Plus 1e-9 of
+    // the displacement for round-off.
     let exact = if t <= tr {
         16.5 * t * t / (2.0 * tr)
     } else {
         16.5 * (t - tr / 2.0)
     };
+    let bound = 16.5 * s.dt * s.dt / (8.0 * tr) + 1e-9 * exact;
     let ux = s.model.nodal.interpolate(row.particle, &s.u)[0];
     assert!(
-        (ux - exact).abs() < 2e-3 * exact,
-        "u_x = {ux:e}, exact {exact:e}"
+        (ux - exact).abs() < bound,
+        "u_x = {ux:e}, exact {exact:e}, bound {bound:e}"
     );
 }

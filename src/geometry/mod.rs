@@ -21,8 +21,8 @@ mod visibility;
 pub use self::cells::{smoothing_cells, SmoothingCell};
 pub use self::domain::{Domain, Hole, Notch};
 pub use self::particles::{
-    boundary_particles, generate_particles, nearest_neighbour_distances, Arrangement, ParticleSet,
-    CORNER_ANGLE_DEG,
+    boundary_particles, close_boundary_pairs, generate_particles, nearest_neighbour_distances,
+    Arrangement, ParticleSet, CORNER_ANGLE_DEG,
 };
 
 use std::fmt;

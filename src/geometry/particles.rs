@@ -414,3 +414,49 @@ pub fn nearest_neighbour_distances(points: &[Point]) -> Vec<f64> {
         .map(|k| grid.nearest_distance(points, k))
         .collect()
 }
+
+/// Pairs of mutually visible particles closer than `factor * spacing` of which at least
+/// one is a boundary particle: `(i, j, distance)` with `i < j`, sorted by distance.
+///
+/// A boundary feature smaller than the spacing (two corners closer than `h`, a notch
+/// cap or a polygon edge shorter than `h` between corners) puts particles that see
+/// each other much closer than the spacing; the integration points near them are then
+/// fewer than the particles whose shape functions they must resolve (a locally
+/// rank-deficient stiffness), and the boundary stress is meaningless.  Particles on
+/// opposite faces of a slit do not see each other and are not reported.
+pub fn close_boundary_pairs(
+    domain: &Domain,
+    set: &ParticleSet,
+    spacing: f64,
+    factor: f64,
+) -> Vec<(usize, usize, f64)> {
+    let pts = &set.positions;
+    if pts.is_empty() {
+        return Vec::new();
+    }
+    let r = factor * spacing;
+    let grid = PointGrid::new(pts, spacing.max(r));
+    let mut out = Vec::new();
+    for (i, &p) in pts.iter().enumerate() {
+        if !set.on_boundary[i] {
+            continue;
+        }
+        let (ci, cj) = grid.cell_coords(p);
+        for j in cj.saturating_sub(1)..=(cj + 1).min(grid.ny - 1) {
+            for ii in ci.saturating_sub(1)..=(ci + 1).min(grid.nx - 1) {
+                for &q in grid.cell(ii, j) {
+                    let q = q as usize;
+                    if q == i || (set.on_boundary[q] && q < i) {
+                        continue;
+                    }
+                    let d = dist(p, pts[q]);
+                    if d < r && domain.segment_visible(p, pts[q]) {
+                        out.push((i.min(q), i.max(q), d));
+                    }
+                }
+            }
+        }
+    }
+    out.sort_by(|a, b| a.2.total_cmp(&b.2));
+    out
+}
