@@ -1,4 +1,25 @@
-//! Plate with a circular hole under remote uniaxial tension (scratch harness).
+//! Plate with a circular hole under remote uniaxial tension S along x:
+//! Kirsch (1898) for the infinite plate (σ_θθ = 3S at the hole top, σ_rr = 0
+//! on the edge), with the finite-width correction of Howland (1930).
+//!
+//! Geometry: hole radius a = 5 mm, plate 2W × 2L = 40 × 80 mm across × along
+//! the load (d/W = 0.25, the loaded ends 8a = 2W from the hole); quarter model
+//! (symmetry rollers on x = 0 and y = 0), traction S on x = L; E = 200 GPa,
+//! ν = 0.3, S = 1 MPa (a linear response: ε ~ 10⁻⁵), one Newton load step.
+//!
+//! **Reference.** Howland's gross-section factor for an infinitely long strip,
+//! in the fit of Peterson's chart 4.1 (Pilkey & Pilkey, *Peterson's Stress
+//! Concentration Factors*, 3rd ed., eq. 4.57):
+//! K_tn = 3.0039 − 3.753 λ + 7.9735 λ² − 9.2659 λ³ + 1.8145 λ⁴ + 2.9684 λ⁵,
+//! K_tg = K_tn/(1 − λ), λ = d/W = 0.25: K_tg = 3.239 (the fit reproduces
+//! Howland's table to about 0.5%; the loaded ends at 2W change it by less
+//! than that, St-Venant decay). A fine SCNI run (h = a/40 = 0.125 mm, 50 412
+//! particles) gives 3.271 and still rising by ~0.05 per halving, consistent.
+//!
+//! σ_xx/S and σ_yy/S are read at the boundary particle at the hole top
+//! (0, a) (a corner of the quarter model, so always a particle): σ_yy there is
+//! the radial stress, zero exactly. The radial stress is also reported as the
+//! largest |σ_rr| over the boundary particles on the arc.
 
 use std::f64::consts::FRAC_PI_2;
 
@@ -9,126 +30,398 @@ const HL: f64 = 40.0e-3;
 const S: f64 = 1.0e6;
 const E: f64 = 200.0e9;
 const NU: f64 = 0.3;
+/// Spacings a/5, a/10, a/20.
+const SPACINGS: [f64; 3] = [1.0e-3, 0.5e-3, 0.25e-3];
 
-struct Result {
-    kt: f64,
-    radial_top: f64,
-    radial_max: f64,
-    n: usize,
+/// Howland's K_tg at d/W = 0.25 from the Peterson fit (see the module docs).
+fn reference() -> f64 {
+    let l: f64 = 2.0 * A / (2.0 * HW);
+    let ktn = 3.0039 - 3.753 * l + 7.9735 * l * l - 9.2659 * l.powi(3)
+        + 1.8145 * l.powi(4)
+        + 2.9684 * l.powi(5);
+    ktn / (1.0 - l)
 }
 
-fn quarter(arc_chords: usize) -> Vec<[f64; 2]> {
+#[derive(Debug, Clone, Copy)]
+struct Measure {
+    /// σ_xx/S at the hole top.
+    kt: f64,
+    /// σ_rr/S (= σ_yy/S) at the hole top.
+    radial_top: f64,
+    /// max |σ_rr|/S over the boundary particles on the arc.
+    radial_max: f64,
+    /// σ_yy/S at (0, W) on the straight traction-free edge.
+    edge_normal: f64,
+    particles: usize,
+}
+
+/// Quarter model: the hole's quarter arc with `chords` chords.
+fn quarter(chords: usize) -> Vec<[f64; 2]> {
     let mut v = vec![[A, 0.0], [HL, 0.0], [HL, HW], [0.0, HW], [0.0, A]];
-    for k in 1..arc_chords {
-        let t = FRAC_PI_2 * (1.0 - k as f64 / arc_chords as f64);
+    for k in 1..chords {
+        let t = FRAC_PI_2 * (1.0 - k as f64 / chords as f64);
         v.push([A * t.cos(), A * t.sin()]);
     }
     v
 }
 
-fn run(h: f64, integration: &str, order: usize, arrangement: &str, arc_chords: usize) -> Result {
-    let cf: f64 = std::env::var("CF")
-        .map(|s| s.parse().unwrap())
-        .unwrap_or(1.0);
-    let verts: Vec<String> = quarter(arc_chords)
-        .iter()
+fn polygon(v: &[[f64; 2]]) -> String {
+    v.iter()
         .map(|p| format!("[{:.17e}, {:.17e}]", p[0], p[1]))
-        .collect();
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The problem text with `geometry` the `[geometry]` body, solved
+/// quasi-statically; the stresses at the particles from `cpm::run::snapshot`
+/// (Gauss: the material at F(X_J) from the nodal gradients; SCNI: at the
+/// smoothed gradient).
+fn solve(
+    geometry: &str,
+    boundary: &str,
+    h: f64,
+    integration: &str,
+    order: usize,
+    arr: &str,
+) -> Measure {
     let text = format!(
         r#"
 [geometry]
-shape = {{ kind = "polygon", vertices = [{}] }}
-symmetry = [ {{ point = [0.0, 0.0], normal = [0.0, -1.0] }}, {{ point = [0.0, 0.0], normal = [-1.0, 0.0] }} ]
+{geometry}
 [particles]
 spacing = {h:e}
-arrangement = "{arrangement}"
+arrangement = "{arr}"
 seed = 7
 [discretization]
 integration = "{integration}"
 gauss_order = {order}
-cell_factor = {cf}
 mass = "lumped"
 [material]
 model = "saint_venant_kirchhoff"
 density = 7800.0
 youngs_modulus = {E:e}
 poisson_ratio = {NU}
-[[boundary]]
-kind = "traction"
-segment = [[{HL:e}, 0.0], [{HL:e}, {HW:e}]]
-traction = [{S:e}, 0.0]
+{boundary}
 [quasi_static]
 load_steps = 1
 only = true
 [time]
 end = 1.0e-6
-"#,
-        verts.join(", ")
+"#
     );
     let p = cpm::problem::parse(&text, "plate_hole.toml").expect("valid scene");
+    assert!(
+        cpm::scene::boundary_warnings(&p)
+            .expect("particles")
+            .is_empty(),
+        "no degenerate boundary arrangement"
+    );
     let q = p.quasi_static.clone().unwrap();
     let (model, _) = cpm::scene::build(&p, false).expect("scene builds");
     let pre = cpm::run::quasi_static_phase(&q, model, |_| {}).expect("converges");
     let m = &pre.model;
     let n = m.n();
-    let v = vec![[0.0; 2]; n];
-    let snap = cpm::run::snapshot(m, &pre.u, &v, &[]);
+    let snap = cpm::run::snapshot(m, &pre.u, &vec![[0.0; 2]; n], &[]);
     let sig = |j: usize| {
         let s = &snap.stress[9 * j..9 * j + 9];
         [s[0], s[4], s[1]]
     };
-    let top = (0..n)
-        .min_by(|&i, &j| {
-            let d = |k: usize| (m.particles[k][0]).abs() + (m.particles[k][1] - A).abs();
-            d(i).total_cmp(&d(j))
-        })
-        .unwrap();
-    let s = sig(top);
+    let nearest = |x: [f64; 2]| {
+        (0..n)
+            .min_by(|&i, &j| {
+                let d = |k: usize| (m.particles[k][0] - x[0]).hypot(m.particles[k][1] - x[1]);
+                d(i).total_cmp(&d(j))
+            })
+            .unwrap()
+    };
+    let top = nearest([0.0, A]);
+    let edge = nearest([0.0, HW]);
     let mut radial_max: f64 = 0.0;
     for j in 0..n {
         let x = m.particles[j];
         let r = x[0].hypot(x[1]);
-        if (r - A).abs() < 1e-3 * A {
-            let (c, sn) = (x[0] / r, x[1] / r);
-            let s = sig(j);
-            let srr = c * c * s[0] + sn * sn * s[1] + 2.0 * c * sn * s[2];
+        if m.on_boundary[j] && (r - A).abs() < 1e-3 * A {
+            let (c, s) = (x[0] / r, x[1] / r);
+            let t = sig(j);
+            let srr = c * c * t[0] + s * s * t[1] + 2.0 * c * s * t[2];
             radial_max = radial_max.max(srr.abs() / S);
         }
     }
-    Result {
-        kt: s[0] / S,
-        radial_top: s[1] / S,
+    Measure {
+        kt: sig(top)[0] / S,
+        radial_top: sig(top)[1] / S,
         radial_max,
-        n,
+        edge_normal: sig(edge)[1] / S,
+        particles: n,
     }
 }
 
-#[test]
-#[ignore]
-fn scratch() {
-    let integ = std::env::var("INTEG").unwrap_or("gauss".into());
-    let order: usize = std::env::var("ORDER")
-        .map(|s| s.parse().unwrap())
-        .unwrap_or(2);
-    let arr = std::env::var("ARR").unwrap_or("regular".into());
-    let hs: Vec<f64> = std::env::var("HS")
-        .unwrap_or("1e-3,5e-4,2.5e-4".into())
-        .split(',')
-        .map(|s| s.parse().unwrap())
+fn quarter_plate(h: f64, integration: &str, order: usize, arr: &str, chords: usize) -> Measure {
+    let geometry = format!(
+        "shape = {{ kind = \"polygon\", vertices = [{}] }}\nsymmetry = [ {{ point = [0.0, 0.0], normal = [0.0, -1.0] }}, {{ point = [0.0, 0.0], normal = [-1.0, 0.0] }} ]",
+        polygon(&quarter(chords))
+    );
+    let boundary = format!(
+        "[[boundary]]\nkind = \"traction\"\nsegment = [[{HL:e}, 0.0], [{HL:e}, {HW:e}]]\ntraction = [{S:e}, 0.0]"
+    );
+    solve(&geometry, &boundary, h, integration, order, arr)
+}
+
+/// Observed orders log(e_k/e_{k+1})/log 2 of a sequence at halved spacings.
+fn orders(e: &[f64]) -> Vec<f64> {
+    e.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+}
+
+/// Runs the three spacings (quarter arc with chords about h, as the domain
+/// discretises a circle) and prints the figures.
+fn study(integration: &str, order: usize, arr: &str) -> Vec<Measure> {
+    let kref = reference();
+    let ms: Vec<Measure> = SPACINGS
+        .iter()
+        .map(|&h| {
+            let chords = (FRAC_PI_2 * A / h).ceil() as usize;
+            let m = quarter_plate(h, integration, order, arr, chords);
+            eprintln!(
+                "{integration} {order}x{order} {arr}: h = {h:.2e} ({} particles): σ_xx/S = {:.4} ({:+.2}% of {kref:.3}), σ_rr/S at the top {:+.4}, max |σ_rr|/S on the arc {:.4}, σ_yy/S at the free edge {:+.4}",
+                m.particles,
+                m.kt,
+                100.0 * (m.kt / kref - 1.0),
+                m.radial_top,
+                m.radial_max,
+                m.edge_normal
+            );
+            m
+        })
         .collect();
-    for h in hs {
-        let chords: usize = std::env::var("CHORDS")
-            .map(|s| s.parse().unwrap())
-            .unwrap_or(((FRAC_PI_2 * A / h).ceil() as usize).max(2));
-        let t = std::time::Instant::now();
-        let r = run(h, &integ, order, &arr, chords);
-        eprintln!(
-            "{integ} {order} {arr} h={h:e} chords={chords} n={} kt={:.4} srr_top={:.4} srr_max={:.4} ({:.1}s)",
-            r.n,
-            r.kt,
-            r.radial_top,
-            r.radial_max,
-            t.elapsed().as_secs_f64()
-        );
+    let ek: Vec<f64> = ms.iter().map(|m| (m.kt / kref - 1.0).abs()).collect();
+    let er: Vec<f64> = ms.iter().map(|m| m.radial_top.abs()).collect();
+    eprintln!(
+        "{integration} {order}x{order} {arr}: observed orders, concentration {:?}, radial stress at the top {:?}",
+        orders(&ek),
+        orders(&er)
+    );
+    ms
+}
+
+/// Gauss 2×2, regular particles. Measured (h = 1, 0.5, 0.25 mm):
+/// σ_xx/S = 3.249, 3.301, 3.254 (+0.3%, +1.9%, +0.5% of 3.239); σ_rr/S at
+/// the top 0.315, 0.161, 0.077 (orders 0.97, 1.07). Before the cut-cell
+/// quadrature (stair-cased boundary cells) it was 3.53, 4.03, 3.05 with
+/// σ_rr/S 0.41, 0.26, 0.03 and 0.36 elsewhere on the arc: no convergence.
+#[test]
+fn kirsch_howland_plate_with_hole_gauss_2x2() {
+    let ms = study("gauss", 2, "regular");
+    let kref = reference();
+    // 2%: the brief's band; the scatter at the coarser spacings (≤ 1.9%) is
+    // that of a stress read at one boundary particle.
+    for m in &ms {
+        assert!((m.kt / kref - 1.0).abs() < 0.02, "{m:?}");
     }
+    // The radial stress at the edge is the error of the normal derivative of
+    // a linear-basis MLS field at a boundary point, O(h): first order
+    // asserted (≥ 0.9: the measured 0.97, 1.07 less a margin for the
+    // particle arrangement).
+    let er: Vec<f64> = ms.iter().map(|m| m.radial_top.abs()).collect();
+    for o in orders(&er) {
+        assert!(o >= 0.9, "radial stress orders {:?}", orders(&er));
+    }
+    // 10% of S at h = a/20 (measured 7.7%): see docs/verification.md for
+    // the 2% the brief asks, not reached.
+    assert!(er[2] < 0.10, "{er:?}");
+}
+
+/// Gauss 3×3, regular particles. Measured: σ_xx/S = 3.203, 3.242, 3.232
+/// (−1.1%, +0.1%, −0.2%); σ_rr/S at the top 0.300, 0.157, 0.079 (orders
+/// 0.93, 0.99).
+#[test]
+fn kirsch_howland_plate_with_hole_gauss_3x3() {
+    let ms = study("gauss", 3, "regular");
+    let kref = reference();
+    for m in &ms {
+        assert!((m.kt / kref - 1.0).abs() < 0.02, "{m:?}");
+    }
+    let er: Vec<f64> = ms.iter().map(|m| m.radial_top.abs()).collect();
+    for o in orders(&er) {
+        assert!(o >= 0.9, "radial stress orders {:?}", orders(&er));
+    }
+    assert!(er[2] < 0.10, "{er:?}");
+}
+
+/// Gauss 2×2 and 3×3, unstructured (Poisson-disk) particles. Measured
+/// σ_xx/S = 3.242, 3.306, 3.361 (2×2) and 3.182, 3.213, 3.314 (3×3): within
+/// 4% of the reference (the brief's 2% is not reached: +3.8% and +2.3% at
+/// h = a/20), no monotone convergence of this one-particle value.
+#[test]
+fn kirsch_howland_plate_with_hole_gauss_unstructured() {
+    let kref = reference();
+    for order in [2, 3] {
+        let ms = study("gauss", order, "unstructured");
+        for m in &ms {
+            // 4%: the measured scatter (≤ 3.8%) of the stress at one
+            // unstructured boundary particle; the divergent behaviour before
+            // the cut-cell quadrature was off by up to 25%.
+            assert!((m.kt / kref - 1.0).abs() < 0.04, "{order}: {m:?}");
+            assert!(m.radial_max < 0.5, "{order}: {m:?}");
+        }
+    }
+}
+
+/// SCNI, regular and unstructured particles. Measured σ_xx/S = 2.949,
+/// 3.000, 3.113 (regular; 3.271 at h = 0.125 mm) and 2.999, 3.120, 3.177
+/// (unstructured): converging from below (the smoothed strain is an average
+/// over a cell of size h in a gradient of 7S/a); σ_rr/S at the top 0.108,
+/// 0.038, 0.005 (regular).
+#[test]
+fn kirsch_howland_plate_with_hole_scni() {
+    let kref = reference();
+    for arr in ["regular", "unstructured"] {
+        let ms = study("nodal", 2, arr);
+        let ek: Vec<f64> = ms.iter().map(|m| (m.kt / kref - 1.0).abs()).collect();
+        // Errors fall with h (measured 9.0, 7.4, 3.9% regular; 7.4, 3.7,
+        // 1.9% unstructured); 5% at the finest spacing.
+        assert!(ek[2] < ek[0] && ek[2] < 0.05, "{arr}: {ek:?}");
+        assert!(ms[2].radial_top.abs() < 0.05, "{arr}: {:?}", ms[2]);
+    }
+}
+
+/// A polygonal quarter arc whose vertices are much denser than the spacing
+/// (48 chords: 0.16 h at h = 1 mm) or just over it (7 chords: 1.12 h), and a
+/// full plate with a polygonal hole of 192 vertices against the native
+/// `circle` hole: the same concentration within 2%. Before the vertex
+/// merging, the 48-chord arc gave σ_xx/S = −215 at the hole top (Gauss 2×2)
+/// and max |σ_rr|/S = 183.
+#[test]
+fn dense_polygon_hole_matches_native_circle() {
+    let h = 0.5e-3;
+    let native = quarter_plate(h, "gauss", 2, "regular", 16);
+    for chords in [96, 14] {
+        let m = quarter_plate(h, "gauss", 2, "regular", chords);
+        eprintln!(
+            "quarter arc, {chords} chords at h = {h:e}: σ_xx/S = {:.4} (chords about h: {:.4})",
+            m.kt, native.kt
+        );
+        assert!((m.kt / native.kt - 1.0).abs() < 0.02, "{m:?} vs {native:?}");
+    }
+    // Full plate, hole given as a native circle and as a 192-gon.
+    let h = 1.0e-3;
+    let outer = format!(
+        "shape = {{ kind = \"rectangle\", origin = [{:e}, {:e}], size = [{:e}, {:e}] }}",
+        -HL,
+        -HW,
+        2.0 * HL,
+        2.0 * HW
+    );
+    let sym = "symmetry = [ { point = [0.0, 0.0], normal = [0.0, -1.0] }, { point = [0.0, 0.0], normal = [-1.0, 0.0] } ]";
+    let boundary = format!(
+        "[[boundary]]\nkind = \"traction\"\nsegment = [[{HL:e}, {:e}], [{HL:e}, {HW:e}]]\ntraction = [{S:e}, 0.0]\n[[boundary]]\nkind = \"traction\"\nsegment = [[{:e}, {:e}], [{:e}, {HW:e}]]\ntraction = [{:e}, 0.0]",
+        -HW, -HL, -HW, -HL, -S
+    );
+    let circle = solve(
+        &format!("{outer}\nholes = [ {{ kind = \"circle\", center = [0.0, 0.0], radius = {A:e} }} ]\n{sym}"),
+        &boundary,
+        h,
+        "gauss",
+        2,
+        "regular",
+    );
+    let verts: Vec<[f64; 2]> = (0..192)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / 192.0;
+            [A * t.cos(), A * t.sin()]
+        })
+        .collect();
+    let poly = solve(
+        &format!(
+            "{outer}\nholes = [ {{ kind = \"polygon\", vertices = [{}] }} ]\n{sym}",
+            polygon(&verts)
+        ),
+        &boundary,
+        h,
+        "gauss",
+        2,
+        "regular",
+    );
+    eprintln!(
+        "full plate, h = {h:e}: native circle σ_xx/S = {:.4}, 192-gon {:.4}",
+        circle.kt, poly.kt
+    );
+    assert!(
+        (poly.kt / circle.kt - 1.0).abs() < 0.02,
+        "{poly:?} vs {circle:?}"
+    );
+}
+
+/// The straight traction-free edge y = W: σ_yy at (0, W) is zero exactly
+/// (Gauss 2×2, regular particles). Measured σ_yy/S = −0.0135, −0.0102,
+/// −0.0084 at h = 1, 0.5, 0.25 mm: within 2% of S and falling, slowly
+/// (orders 0.4, 0.3: the point is the corner of the free edge and the
+/// symmetry line, where the MLS support is one-sided in both directions).
+#[test]
+fn traction_free_straight_edge_gauss_2x2() {
+    let e: Vec<f64> = SPACINGS
+        .iter()
+        .map(|&h| {
+            let m = quarter_plate(
+                h,
+                "gauss",
+                2,
+                "regular",
+                (FRAC_PI_2 * A / h).ceil() as usize,
+            );
+            eprintln!("h = {h:e}: σ_yy/S at (0, W) = {:+.5}", m.edge_normal);
+            m.edge_normal.abs()
+        })
+        .collect();
+    eprintln!("observed orders {:?}", orders(&e));
+    // 2% of S: the brief's band.
+    assert!(e.iter().all(|&x| x < 0.02), "{e:?}");
+    assert!(e[2] < e[1] && e[1] < e[0], "{e:?}");
+}
+
+/// A boundary feature smaller than the spacing — a slot hole of width 0.2 h
+/// with square corners — is reported by `check`/`info` (the corners are
+/// kept, so visible particles 0.2 h apart); a dense polygonal arc is not.
+#[test]
+fn degenerate_boundary_arrangement_is_reported() {
+    let h = 1.0e-3;
+    let text = |holes: &str| {
+        format!(
+            r#"
+[geometry]
+shape = {{ kind = "rectangle", origin = [0.0, 0.0], size = [0.04, 0.02] }}
+holes = [ {holes} ]
+[particles]
+spacing = {h:e}
+arrangement = "regular"
+[material]
+model = "neo_hookean"
+density = 7800.0
+youngs_modulus = 2.0e11
+poisson_ratio = 0.3
+[time]
+end = 1.0e-6
+"#
+        )
+    };
+    let slot = "{ kind = \"polygon\", vertices = [[0.01, 0.01], [0.02, 0.01], [0.02, 0.0102], [0.01, 0.0102]] }";
+    let p = cpm::problem::parse(&text(slot), "slot.toml").unwrap();
+    let w = cpm::scene::boundary_warnings(&p).unwrap();
+    eprintln!("{w:?}");
+    assert_eq!(w.len(), 1);
+    assert!(w[0].contains("particles.spacing"), "{}", w[0]);
+    let dense: Vec<[f64; 2]> = (0..400)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / 400.0;
+            [0.02 + 0.005 * t.cos(), 0.01 + 0.005 * t.sin()]
+        })
+        .collect();
+    let p = cpm::problem::parse(
+        &text(&format!(
+            "{{ kind = \"polygon\", vertices = [{}] }}",
+            polygon(&dense)
+        )),
+        "dense.toml",
+    )
+    .unwrap();
+    assert!(cpm::scene::boundary_warnings(&p).unwrap().is_empty());
 }
