@@ -277,6 +277,9 @@ pub fn boundary_particles(lp: &[Point], apexes: &[Point], spacing: f64, out: &mu
                 let el = s[seg + 1] - s[seg];
                 let t = if p == 0 || el <= 0.0 {
                     0.0
+                } else if k1 == k0 + 1 {
+                    // One edge: the points v_k + (v_{k+1} − v_k) p/n exactly.
+                    p as f64 / parts as f64
                 } else {
                     ((target - s[seg]) / el).clamp(0.0, 1.0)
                 };
