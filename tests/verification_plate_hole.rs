@@ -425,3 +425,97 @@ end = 1.0e-6
     .unwrap();
     assert!(cpm::scene::boundary_warnings(&p).unwrap().is_empty());
 }
+
+/// Double-edge U-notched strip (quarter model): 40 × 20 mm (across ×
+/// along the load), notches 4 mm deep with tip radius ρ = 1 mm, traction S
+/// on y = 10 mm; symmetry on y = 0 and a roller on x = 20 mm (the centre
+/// line). Returns (σ_yy/S, σ_xx/S) at the apex particle (4 mm, 0), where
+/// σ_xx is the normal stress of the traction-free tip.
+fn notched_strip(h: f64, integration: &str, order: usize) -> (f64, f64, usize) {
+    let geometry = "shape = { kind = \"rectangle\", origin = [0.0, -0.01], size = [0.02, 0.02] }\nnotches = [ { start = [0.0, 0.0], direction = [1.0, 0.0], length = 0.004, width = 0.002 } ]\nsymmetry = [ { point = [0.0, 0.0], normal = [0.0, -1.0] } ]";
+    let boundary = format!(
+        "[[boundary]]\nkind = \"roller\"\nsegment = [[0.02, -0.01], [0.02, 0.01]]\n[[boundary]]\nkind = \"traction\"\nsegment = [[0.0, 0.01], [0.02, 0.01]]\ntraction = [0.0, {S:e}]\n[[boundary]]\nkind = \"traction\"\nsegment = [[0.0, -0.01], [0.02, -0.01]]\ntraction = [0.0, -{S:e}]"
+    );
+    let text = format!(
+        r#"
+[geometry]
+{geometry}
+[particles]
+spacing = {h:e}
+arrangement = "regular"
+[discretization]
+integration = "{integration}"
+gauss_order = {order}
+mass = "lumped"
+[material]
+model = "saint_venant_kirchhoff"
+density = 7800.0
+youngs_modulus = {E:e}
+poisson_ratio = {NU}
+{boundary}
+[quasi_static]
+load_steps = 1
+only = true
+[time]
+end = 1.0e-6
+"#
+    );
+    let p = cpm::problem::parse(&text, "notch.toml").expect("valid scene");
+    let q = p.quasi_static.clone().unwrap();
+    let (model, _) = cpm::scene::build(&p, false).expect("scene builds");
+    let pre = cpm::run::quasi_static_phase(&q, model, |_| {}).expect("converges");
+    let m = &pre.model;
+    let n = m.n();
+    let snap = cpm::run::snapshot(m, &pre.u, &vec![[0.0; 2]; n], &[]);
+    let apex = (0..n)
+        .min_by(|&i, &j| {
+            let d = |k: usize| (m.particles[k][0] - 0.004).hypot(m.particles[k][1]);
+            d(i).total_cmp(&d(j))
+        })
+        .unwrap();
+    assert!((m.particles[apex][0] - 0.004).hypot(m.particles[apex][1]) < 1e-12);
+    let s = &snap.stress[9 * apex..9 * apex + 9];
+    (s[4] / S, s[0] / S, n)
+}
+
+/// Converged reference for [`notched_strip`]: Gauss 2×2 at h = ρ/16 =
+/// 62.5 µm (101 159 particles, 41 s, so not run here) gives σ_yy/S = 7.2039
+/// at the apex, 0.06% from h = ρ/8; SCNI at ρ/2 … ρ/16 gives 5.664, 6.278,
+/// 6.594, 6.792, whose Richardson extrapolation (observed order 0.7–1) is
+/// 7.0–7.13: the reference is good to about 1%.
+const NOTCH_REFERENCE: f64 = 7.2039;
+
+/// The stress at a round notch tip against the converged reference, Gauss
+/// 2×2, regular particles, h = ρ/2, ρ/4, ρ/8. Measured σ_yy/S = 7.414,
+/// 7.278, 7.208 (+2.9%, +1.0%, +0.06%; orders 1.5, 4.2); the normal stress of
+/// the traction-free tip σ_xx/S = 1.62, 0.87, 0.52 (orders 0.89, 0.76; 0.28
+/// at ρ/16): first order, the same normal-derivative error as on the hole
+/// edge (docs/verification.md).
+#[test]
+fn notch_tip_against_converged_reference_gauss_2x2() {
+    let mut ek = Vec::new();
+    let mut en = Vec::new();
+    for h in [0.5e-3, 0.25e-3, 0.125e-3] {
+        let (k, normal, n) = notched_strip(h, "gauss", 2);
+        eprintln!(
+            "notch tip, h = {h:e} ({n} particles): σ_yy/S = {k:.4} ({:+.2}% of {NOTCH_REFERENCE}), σ_xx/S = {normal:+.4}",
+            100.0 * (k / NOTCH_REFERENCE - 1.0)
+        );
+        ek.push((k / NOTCH_REFERENCE - 1.0).abs());
+        en.push(normal.abs());
+    }
+    eprintln!(
+        "observed orders: concentration {:?}, tip normal stress {:?}",
+        orders(&ek),
+        orders(&en)
+    );
+    // 1%: the uncertainty of the reference itself (see NOTCH_REFERENCE).
+    assert!(ek[2] < 0.01, "{ek:?}");
+    for o in orders(&ek) {
+        assert!(o >= 1.0, "concentration orders {:?}", orders(&ek));
+    }
+    // First order, less a margin for the arrangement (measured 0.89, 0.76).
+    for o in orders(&en) {
+        assert!(o >= 0.7, "tip normal stress orders {:?}", orders(&en));
+    }
+}
