@@ -403,6 +403,103 @@ pub fn nodal_rule(
 mod tests {
     use super::*;
 
+    /// A region given by closed polygon loops (even-odd), for the cut-cell tests.
+    struct Loops(Vec<Vec<[f64; 2]>>);
+    impl Loops {
+        fn edges(&self) -> Vec<([f64; 2], [f64; 2])> {
+            self.0
+                .iter()
+                .flat_map(|l| (0..l.len()).map(move |k| (l[k], l[(k + 1) % l.len()])))
+                .collect()
+        }
+    }
+    impl Region for Loops {
+        fn contains(&self, x: [f64; 2]) -> bool {
+            let mut inside = false;
+            for (a, b) in self.edges() {
+                if (a[1] > x[1]) != (b[1] > x[1])
+                    && x[0] < a[0] + (x[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+                {
+                    inside = !inside;
+                }
+            }
+            inside
+        }
+        fn distance_to_boundary(&self, _x: [f64; 2]) -> f64 {
+            0.0
+        }
+        fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
+            ([0.0, 0.0], [1.0, 1.0])
+        }
+    }
+
+    /// ∫ 1, ∫ x, ∫ y over cell ∩ material by the cut-cell rule.
+    fn moments(r: &Loops, order: usize) -> (f64, f64, f64, Vec<[f64; 2]>) {
+        let (gx, gw) = gauss_legendre(order);
+        let (mut p, mut w) = (Vec::new(), Vec::new());
+        assert!(cut_cell_points(
+            r,
+            [0.0, 0.0],
+            [1.0, 1.0],
+            &r.edges(),
+            &gx,
+            &gw,
+            &mut p,
+            &mut w
+        ));
+        let m0 = w.iter().sum();
+        let mx = p.iter().zip(&w).map(|(p, w)| w * p[0]).sum();
+        let my = p.iter().zip(&w).map(|(p, w)| w * p[1]).sum();
+        assert!(w.iter().all(|&w| w > 0.0));
+        (m0, mx, my, p)
+    }
+
+    #[test]
+    fn cut_cell_rule_is_exact_on_a_cut_triangle_and_a_slit() {
+        // The unit cell cut by the line x + y = 1.3 (material below):
+        // area 1 − 0.7²/2 = 0.755, first moments by the corner triangle.
+        let tri = Loops(vec![vec![[-1.0, -1.0], [2.3, -1.0], [-1.0, 2.3]]]);
+        let (m0, mx, my, pts) = moments(&tri, 2);
+        let a_t = 0.5 * 0.7 * 0.7;
+        let c_t = 1.0 - 0.7 / 3.0;
+        // Exact to round-off (the rule is exact for degree ≤ 2n − 2 on every trapezoid).
+        assert!((m0 - (1.0 - a_t)).abs() < 1e-14, "{m0}");
+        assert!((mx - (0.5 - a_t * c_t)).abs() < 1e-14, "{mx}");
+        assert!((my - (0.5 - a_t * c_t)).abs() < 1e-14, "{my}");
+        assert!(pts.iter().all(|p| p[0] + p[1] < 1.3));
+        // A slit 0.03 wide through the cell (a notch narrower than the
+        // cell): material on both faces, none inside the slit.
+        let slit = Loops(vec![
+            vec![[-1.0, -1.0], [2.0, -1.0], [2.0, 2.0], [-1.0, 2.0]],
+            vec![
+                [-1.0, 0.4],
+                [0.6, 0.4],
+                [0.615, 0.415],
+                [0.6, 0.43],
+                [-1.0, 0.43],
+            ],
+        ]);
+        let (m0, _, _, pts) = moments(&slit, 3);
+        let hole = 0.6 * 0.03 + 0.5 * 0.03 * 0.015;
+        assert!((m0 - (1.0 - hole)).abs() < 1e-14, "{m0}");
+        assert!(pts.iter().all(|&p| slit.contains(p)));
+        // An edge along a cell side does not cut: the cell keeps its rule.
+        let side = Loops(vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]);
+        let (gx, gw) = gauss_legendre(2);
+        let (mut p, mut w) = (Vec::new(), Vec::new());
+        assert!(!cut_cell_points(
+            &side,
+            [0.0, 0.0],
+            [1.0, 1.0],
+            &side.edges(),
+            &gx,
+            &gw,
+            &mut p,
+            &mut w
+        ));
+        assert!(p.is_empty());
+    }
+
     #[test]
     fn gauss_legendre_integrates_degree_2n_minus_1_exactly() {
         // ∫_{-1}^{1} x^k dx = 2/(k+1) for even k: exact to round-off (1e-14 for n ≤ 8).

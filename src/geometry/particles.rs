@@ -463,3 +463,56 @@ pub fn close_boundary_pairs(
     out.sort_by(|a, b| a.2.total_cmp(&b.2));
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spacings(pts: &[Point]) -> Vec<f64> {
+        (0..pts.len())
+            .map(|k| dist(pts[k], pts[(k + 1) % pts.len()]))
+            .collect()
+    }
+
+    #[test]
+    fn boundary_particles_keep_the_spacing_whatever_the_vertices() {
+        let h = 1.0;
+        // A quarter disc of radius 5 whose arc has 48 chords (0.16 h) and
+        // one of 7 chords (1.12 h): corners at the centre and the arc ends
+        // kept, arc particles between 2h/3 and 1.5h apart.
+        for chords in [48, 7] {
+            let mut lp = vec![[0.0, 0.0]];
+            for k in 0..=chords {
+                let t = std::f64::consts::FRAC_PI_2 * k as f64 / chords as f64;
+                lp.push([5.0 * t.cos(), 5.0 * t.sin()]);
+            }
+            let mut out = Vec::new();
+            boundary_particles(&lp, &[], h, &mut out);
+            for c in [[0.0, 0.0], [5.0, 0.0], lp[chords + 1]] {
+                assert!(out.contains(&c), "{chords}: corner {c:?}");
+            }
+            let d = spacings(&out);
+            assert!(
+                d.iter().all(|&d| d >= 2.0 / 3.0 * h - 1e-9 && d < 1.5 * h),
+                "{chords}: {d:?}"
+            );
+        }
+        // A square of side 4 h: the lattice points of its edges, exactly.
+        let sq = [[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]];
+        let mut out = Vec::new();
+        boundary_particles(&sq, &[], h, &mut out);
+        assert_eq!(out.len(), 16);
+        assert!(out
+            .iter()
+            .all(|p| p[0].fract() == 0.0 && p[1].fract() == 0.0));
+        // Merging an input polygon: a 400-gon of radius 5 becomes about 2π·5/h·(1/1.1) vertices.
+        let ring: Vec<Point> = (0..400)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / 400.0;
+                [5.0 * t.cos(), 5.0 * t.sin()]
+            })
+            .collect();
+        let m = merge_close_vertices(&ring, h);
+        assert!(m.len() >= 25 && m.len() <= 32, "{}", m.len());
+    }
+}
