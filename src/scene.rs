@@ -956,6 +956,13 @@ pub const CLOSE_ERROR: f64 = 1e-3;
 /// particles (nearly) coincide.
 pub fn boundary_warnings(p: &Problem) -> Result<Vec<String>, BuildError> {
     let dom = domain(p)?;
+    // A scene that cannot be built is refused by `build` with its reason
+    // (memory); the particles are not generated here for it.
+    if let Some(available) = available_memory() {
+        if memory_estimate(p, dom.area()) > available {
+            return Ok(Vec::new());
+        }
+    }
     let h = p.particles.spacing;
     let arrangement = match p.particles.arrangement {
         ps::Arrangement::Regular => geometry::Arrangement::Regular,

@@ -74,12 +74,18 @@ fn observed_orders(r: &[f64]) -> Vec<f64> {
 
 /// The pinned regression: Newton iterations (solves) of each of the four
 /// load steps of the notched plate at the default tolerance, no cut-backs.
-const ITERATIONS: [usize; 4] = [3, 5, 7, 8];
+/// The top-edge pull of the four-step runs (46 µm: with the cut-cell
+/// quadrature 40 µm left the first step just elastic, 0 of 8352 points
+/// yielding, where the stair-cased rule, which integrated a ragged notch,
+/// had 2; at 46 µm 13 yield and Cholesky and LU take the same iterations).
+const PULL: f64 = 4.6e-5;
 
-/// Newton on the notched plate (h = 0.5 mm, pull 40 µm) in four load steps
+const ITERATIONS: [usize; 4] = [3, 5, 8, 8];
+
+/// Newton on the notched plate (h = 0.5 mm, pull 46 µm) in four load steps
 /// at the default tolerance: the set-up shared by the regression tests.
 fn four_step_newton() -> Newton {
-    let model = notched_plate(0.5e-3, 4.0e-5);
+    let model = notched_plate(0.5e-3, PULL);
     let n = model.n();
     let params = NewtonParams {
         load_steps: 4,
@@ -148,8 +154,9 @@ fn notched_plate_converges_quadratically() {
     // Every step is plastic and the plastic zone grows: this is the
     // plastic regime the test is about.
     assert!(plastic[0] > 0 && plastic.windows(2).all(|w| w[1] > w[0]));
-    // Regression: exact counts (any change to the tangent, the return map
-    // or the convergence test shows here first).
+    // Regression: exact counts (any change to the tangent, the return map,
+    // the convergence test or the quadrature shows here first; re-pinned
+    // for the cut-cell quadrature, [3, 5, 7, 8] at 40 µm before).
     assert_eq!(counts, ITERATIONS);
     assert_eq!(st.cutbacks, 0);
     assert_eq!(st.numeric_factorisations, ITERATIONS.iter().sum::<usize>());
@@ -159,10 +166,11 @@ fn notched_plate_converges_quadratically() {
     // Quadratic convergence: the last observed order above the round-off
     // floor, log(r_{k+1}/r_k)/log(r_k/r_{k−1}), is ≥ 1.8 in every plastic
     // step (2 in theory; 0.2 slack for the constant in e_{k+1} ≈ C e_k²,
-    // which the three-point estimate does not remove). Measured: 2.06,
-    // 1.96, 3.90, 4.16. Step 3's very last residual (3.9e-7 against a
-    // scale of 1.3e6: 3e-13) is below the floor; with it the last order
-    // reads 1.23, the round-off talking.
+    // which the three-point estimate does not remove). Measured: 2.62,
+    // 2.67, 3.58, 4.29 (at 46 µm with the cut-cell quadrature; 2.06, 1.96,
+    // 3.90, 4.16 at 40 µm with the stair-cased one). A last residual below
+    // the floor (3e-13 of the scale) would read as a low order: the
+    // round-off talking, hence the floor.
     for (k, o) in orders.iter().enumerate() {
         let last = *o.last().expect("at least three residuals above the floor");
         assert!(last >= 1.8, "step {}: orders {o:?}", k + 1);
@@ -174,7 +182,7 @@ fn notched_plate_converges_quadratically() {
     for &i in &top {
         let uy = s.model.nodal.interpolate(i, &s.u)[1];
         // Round-off of the LU solve: 1e-12 of the pull.
-        assert!((uy - 4.0e-5).abs() < 1e-12 * 4.0e-5 + 1e-18, "{uy}");
+        assert!((uy - PULL).abs() < 1e-12 * PULL + 1e-18, "{uy}");
     }
 }
 
@@ -285,7 +293,7 @@ fn tangent_matches_central_differences() {
 /// proportional and monotone, so only the discrete path differs).
 #[test]
 fn cut_back_recovers_a_failed_increment() {
-    let model = notched_plate(0.5e-3, 4.0e-5);
+    let model = notched_plate(0.5e-3, PULL);
     let n = model.n();
     let params = NewtonParams {
         load_steps: 1,
@@ -304,7 +312,7 @@ fn cut_back_recovers_a_failed_increment() {
     assert_eq!(subs.iter().map(|x| x.1).collect::<Vec<_>>(), SUB_ITERATIONS);
     // Against the default 4-step run: top reaction within 1% (the
     // difference is that of two load paths through a plastic zone;
-    // measured 0.12%: 5.612e6 vs 5.606e6 N/m).
+    // measured 0.09%: 5.685e6 vs 5.679e6 N/m at 46 µm).
     // Top-edge reaction: the y force of rows from boundary[1] is −μ_r (the
     // row sums Σ_I N_I = 1 by the partition of unity).
     let reaction = |s: &Newton| -> f64 {
@@ -324,17 +332,17 @@ fn cut_back_recovers_a_failed_increment() {
     assert!((a - b).abs() < 0.01 * b.abs(), "{a} vs {b}");
 }
 
-/// Rejected attempts of `cut_back_recovers_a_failed_increment`. With the
-/// saddle-point LU this was 6; the Cholesky–Uzawa solve (same solution to
-/// 1e-14 of the right-hand side) turns one borderline attempt (λ 0.8125 →
-/// 0.875, converged in exactly the permitted 6 iterations with LU) into a
-/// 7-iteration failure, and two more halvings follow.
-const CUTBACKS: usize = 8;
+/// Rejected attempts of `cut_back_recovers_a_failed_increment`, re-pinned
+/// with the cut-cell quadrature and the 46 µm pull (8 with the stair-cased
+/// rule at 40 µm; with the saddle-point LU it had been 6: the
+/// Cholesky–Uzawa solve turns borderline attempts, converged in exactly the
+/// permitted 6 iterations with LU, into 7-iteration failures).
+const CUTBACKS: usize = 6;
 
-/// Iterations of its eighteen converged sub-increments (λ = 0.5, 0.625,
-/// 0.6875, 0.75, 0.8125, 0.84375, …, 1: the increment is not enlarged again
-/// after a cut-back).
-const SUB_ITERATIONS: [usize; 18] = [5, 5, 5, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 6, 5, 6, 6];
+/// Iterations of its nineteen converged sub-increments (λ = 0.5, 0.625,
+/// 0.6875, 0.71875, …, 1: the increment is not enlarged again after a
+/// cut-back).
+const SUB_ITERATIONS: [usize; 19] = [5, 6, 6, 6, 6, 6, 6, 6, 6, 6, 5, 6, 6, 6, 6, 6, 6, 6, 6];
 
 /// The two linear-solver routes (Cholesky of K + αBᵀB with Uzawa, and LU
 /// of the saddle matrix) solve the same Newton iterations: same iteration

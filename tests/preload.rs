@@ -27,8 +27,9 @@ fn explicit_phase_starts_in_equilibrium() {
     let iterations: Vec<usize> = stats.steps.iter().map(|s| s.iterations).collect();
     eprintln!("Newton iterations per load step: {iterations:?}");
     // Regression pin of the solver counters (russell/pmsim habit): a change
-    // here means the tangent, the tolerance or the scene changed.
-    assert_eq!(iterations, vec![2, 2, 3, 4, 4]);
+    // here means the tangent, the tolerance or the scene changed (re-pinned
+    // for the cut-cell quadrature of the notch: [2, 2, 3, 4, 4] before).
+    assert_eq!(iterations, vec![2, 2, 3, 3, 4]);
     let mut s = Explicit::from_state(
         model,
         info.dt,
