@@ -174,7 +174,7 @@ end = 1.0e-6
 /// round-off: the JC update of an elastic step is exactly linear in its
 /// log strain only to O(ε²), hence not 1); the plastic steps 4–6 (re-pinned
 /// with the cut-cell quadrature; the stair-cased one took 3–8).
-const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 4, 5, 5, 5, 5, 6, 6];
+const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 4, 5, 4, 5, 5, 6, 6];
 
 #[test]
 fn spo_751_pressurised_cylinder_outer_displacement() {
