@@ -236,7 +236,10 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
             Ok(())
         }
         Command::Check { file, set } => {
-            let p = cpm::scene::check_with(&file, &set)?;
+            let (p, prepared) = cpm::scene::check_prepared(&file, &set)?;
+            for w in &prepared.warnings {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             println!(
                 "{}: ok ({})",
                 file.display(),
@@ -250,6 +253,9 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
         }
         Command::Info { file, json, set } => {
             let (p, prepared) = cpm::scene::check_prepared(&file, &set)?;
+            for w in &prepared.warnings {
+                eprintln!("warning: {}: {w}", file.display());
+            }
             let (_, info) = cpm::scene::build_prepared(&p, prepared)?;
             if json {
                 println!(
@@ -281,6 +287,11 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                 eprintln!("cpm: stopping at the next explicit step with a checkpoint (again to abort now)");
             });
             let (p, prepared) = cpm::scene::check_prepared(&file, &set)?;
+            if !quiet {
+                for w in &prepared.warnings {
+                    eprintln!("warning: {}: {w}", file.display());
+                }
+            }
             let dir = restart
                 .clone()
                 .or_else(|| out.clone())

@@ -452,23 +452,32 @@ pub struct CrackDofs<'a> {
 ///
 /// - u(X_K) = Σ_I N_I(X_K) u_I + Σ_J S_J(X_K) N_J(X_K) q_J (the cracked
 ///   particles' step enrichment included), v likewise with q̇;
-/// - Gauss integration: the stress is the solver's Cauchy stress at the
-///   integration points, and the strain the Green–Lagrange strain of the
-///   solver's F_g = I + Σ_I u_I ⊗ ∇N_I(X_g) + Σ_J S_J(X_g) q_J ⊗ ∇N_J(X_g),
-///   both projected to K with the non-negative lumped weights of
+/// - Gauss integration, at a particle K whose support holds a cracked
+///   particle, or for a material with history: the stress is the
+///   solver's Cauchy stress at the integration points, and the strain the
+///   Green–Lagrange strain of the solver's
+///   F_g = I + Σ_I u_I ⊗ ∇N_I(X_g) + Σ_J S_J(X_g) q_J ⊗ ∇N_J(X_g), both
+///   projected to K with the non-negative lumped weights of
 ///   [`crate::physics::momentum::Transpose::lumped_average`] (a convex
 ///   combination of the points K sees: never larger than the largest
 ///   point value, never mixed across a cut crack). Before the first force
 ///   evaluation (no point stresses) a material without history is
 ///   evaluated at each F_g; one with history writes zero stress.
+/// - Gauss integration elsewhere (no crack in K's support, a material
+///   without history): the material's response to F(X_K) =
+///   I + Σ_I u_I ⊗ ∇N_I(X_K), the solver's field at the particle itself.
+///   The projection would smooth a stress concentration over the support
+///   (measured on the Kirsch plate: −17 %, −8.5 %, −4.4 % at the hole top
+///   at h = a/5, a/10, a/20; −34 % to −12 % at a notch tip), while the
+///   field is smooth there and its value at X_K converges.
 /// - SCNI: the integration points are the particles; their values are
 ///   written as they are.
 ///
-/// Evaluating F at the particles themselves, as earlier versions did,
-/// differentiates the displacement *at* the discontinuity for the cracked
-/// particles (their segment passes through X_J) and at the notch tip,
-/// which wrote von Mises stresses of 30–60 GPa beside the crack, 3.6 times
-/// the largest stress at any integration point.
+/// Evaluating F at the particles beside a crack, as earlier versions did,
+/// differentiates the displacement *at* the discontinuity (a cracked
+/// particle's segment passes through it), which wrote von Mises stresses
+/// of 30–60 GPa beside the crack, 3.6 times the largest stress at any
+/// integration point.
 pub fn snapshot(
     model: &Model,
     u: &[[f64; 2]],
@@ -558,8 +567,37 @@ pub fn snapshot(
         }
         s.displacement[3 * j..3 * j + 2].copy_from_slice(&uj);
         s.velocity[3 * j..3 * j + 2].copy_from_slice(&vj);
+        // A crack in K's support: the field is discontinuous there, and
+        // only the points' values are the solver's.
+        let near_crack = enrichment.as_ref().is_some_and(|en| {
+            model
+                .nodal
+                .range(j)
+                .any(|e| en.set.crack_of[model.nodal.index[e] as usize] != u32::MAX)
+        });
         let (c, e) = if model.nodal_integration {
             (stress_at.as_ref().map(|st| st[j]), Some(strain_at[j]))
+        } else if !near_crack && model.material.history_len() == 0 {
+            // A smooth field and a material without history: the
+            // material's response to F(X_K) itself (no smoothing of peaks).
+            let f = deformation_gradient(&model.nodal, j, u);
+            let input = PointInput {
+                f,
+                dt: 0.0,
+                temperature: None,
+            };
+            (
+                model.material.update(&input, &[], &mut []).ok().map(|o| {
+                    [
+                        o.cauchy[0],
+                        o.cauchy[1],
+                        o.cauchy[2],
+                        o.cauchy[3],
+                        o.sigma_zz,
+                    ]
+                }),
+                Some(crate::material::elastic::green_lagrange(&f)),
+            )
         } else {
             (
                 stress_at

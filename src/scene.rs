@@ -37,6 +37,14 @@ impl Region for Domain {
     fn bounding_box(&self) -> ([f64; 2], [f64; 2]) {
         Domain::bounding_box(self)
     }
+    fn boundary_edges_in_box(
+        &self,
+        lo: [f64; 2],
+        hi: [f64; 2],
+        out: &mut Vec<([f64; 2], [f64; 2])>,
+    ) {
+        Domain::edges_in_box(self, lo, hi, out)
+    }
 }
 
 impl Visibility for Domain {
@@ -618,6 +626,8 @@ pub struct Prepared {
     domain: Domain,
     estimate: u64,
     particles: geometry::ParticleSet,
+    /// The arrangement's warnings ([`boundary_warnings`]), one line each.
+    pub warnings: Vec<String>,
 }
 
 /// [`build`] from a [`preflight`]'s result.
@@ -626,6 +636,7 @@ pub fn build_prepared(p: &Problem, prepared: Prepared) -> Result<(Model, SceneIn
         domain,
         estimate,
         particles,
+        ..
     } = prepared;
     let h = p.particles.spacing;
     build_on(
@@ -642,17 +653,21 @@ pub fn build_prepared(p: &Problem, prepared: Prepared) -> Result<(Model, SceneIn
 /// building the model: the geometry, the memory estimate against the
 /// available memory, the particle arrangement (a spacing larger than the
 /// body), and that every boundary condition and symmetry plane selects
-/// particles in each phase. `cpm check` and `cpm run` (before it touches
+/// particles in each phase, and the arrangement next to the boundary
+/// (two particles closer than [`CLOSE_ERROR`] h are an error, closer than
+/// [`CLOSE_WARNING`] h a warning in [`Prepared::warnings`]). `cpm check`,
+/// `cpm info` and `cpm run` (before it touches
 /// the output folder) call it, so a file `check` accepts does not fail in
 /// `run`'s set-up for these reasons.
 pub fn preflight(p: &Problem) -> Result<Prepared, BuildError> {
-    let prepared = particles_of(p, true)?;
+    let mut prepared = particles_of(p, true)?;
     let h = p.particles.spacing;
     let set = &prepared.particles;
     constraint_rows(p, &set.positions, &set.on_boundary, h, Phase::Explicit)?;
     if p.quasi_static.is_some() {
         constraint_rows(p, &set.positions, &set.on_boundary, h, Phase::QuasiStatic)?;
     }
+    prepared.warnings = close_pair_warnings(&prepared, h)?;
     Ok(prepared)
 }
 
@@ -693,6 +708,7 @@ fn particles_of(p: &Problem, check_memory: bool) -> Result<Prepared, BuildError>
         domain: dom,
         estimate,
         particles: set,
+        warnings: Vec::new(),
     })
 }
 
@@ -1007,6 +1023,56 @@ fn build_on(
         },
     };
     Ok((model, info))
+}
+
+/// Distance, in spacings, below which two mutually visible particles next to the
+/// boundary make `check`, `info` and `run` warn.
+pub const CLOSE_WARNING: f64 = 0.4;
+/// Distance, in spacings, below which they are an error: the MLS moment matrix of a
+/// pair closer than 10⁻³ h is singular to about six digits.
+pub const CLOSE_ERROR: f64 = 1e-3;
+
+/// Warnings about the particle arrangement near the boundary (see
+/// [`geometry::close_boundary_pairs`]), one line each, naming the key
+/// `particles.spacing`, the value and the place; an error when two visible
+/// particles (nearly) coincide.
+pub fn boundary_warnings(p: &Problem) -> Result<Vec<String>, BuildError> {
+    let dom = domain(p)?;
+    // A scene that cannot be built is refused by `build` with its reason
+    // (memory); the particles are not generated here for it.
+    if let Some(available) = available_memory() {
+        if memory_estimate(p, dom.area()) > available {
+            return Ok(Vec::new());
+        }
+    }
+    close_pair_warnings(&particles_of(p, false)?, p.particles.spacing)
+}
+
+/// [`boundary_warnings`] for particles already made.
+fn close_pair_warnings(prepared: &Prepared, h: f64) -> Result<Vec<String>, BuildError> {
+    let (dom, set) = (&prepared.domain, &prepared.particles);
+    let pairs = geometry::close_boundary_pairs(dom, set, h, CLOSE_WARNING);
+    let Some(&(i, j, d)) = pairs.first() else {
+        return Ok(Vec::new());
+    };
+    let (a, b) = (set.positions[i], set.positions[j]);
+    if d < CLOSE_ERROR * h {
+        return Err(BuildError::Geometry {
+            key: "particles.spacing".into(),
+            error: GeometryError::InvalidParticles {
+                index: j,
+                detail: format!(
+                    "boundary particles at {a:?} and {b:?} are {d:.3e} m apart ({:.1e} of the spacing {h:e} m): a boundary feature is far smaller than the spacing",
+                    d / h
+                ),
+            },
+        });
+    }
+    Ok(vec![format!(
+        "particles.spacing = {h:e}: {} pairs of particles near the boundary are closer than {CLOSE_WARNING} h; the closest, {d:.3e} m ({:.2} h) apart, at {a:?} and {b:?}: a boundary feature (corners closer than the spacing, a short edge between corners, a notch cap) is smaller than the spacing, so the integration near it is under-resolved and the stress there is not reliable; refine the spacing or simplify the boundary",
+        pairs.len(),
+        d / h
+    )])
 }
 
 /// The initial temperature T₀ + Σ perturbations at X [K].
