@@ -115,13 +115,21 @@
 //! (i) gives dP = Q (d̂τ (Qᵀ F⁻ᵀ)) − P_il F⁻ᵀ_kj for each of the nine
 //! unit dF (≈ 60 multiplications each).
 //!
-//! Plane strain uses the same 3D core with F₃₃ = 1 and returns the in-plane
-//! block A_ijkl, i, j, k, l ∈ {x, y}.
+//! Plane strain: the [`Material`] implementation uses a specialised path
+//! (module `plane`: closed-form 2×2 eigen-decomposition plus z, the return
+//! map with one ln/exp pair per residual, the tangent in 2×2 blocks; its
+//! docs give the formulas) that computes the same update and the same
+//! in-plane block A_ijkl, i, j, k, l ∈ {x, y}, as this 3D core with F₃₃ = 1.
+//! The 3D route stays callable as the reference:
+//! [`JohnsonCook::update_plane_via_3d`],
+//! [`JohnsonCook::update_plane_with_tangent_via_3d`].
 
 use super::tensor3::{
     det, from_spectral, inv_transpose, mul, mul_nt, mul_tn, sym, sym_eigen, Tangent3, I3, M3,
 };
 use super::{Material, MaterialError, PointInput, PointOutput, Tangent2, Tensor2};
+
+mod plane;
 
 /// Floor on ε̄ᵖ used only where the hardening *slope* nBε̄ᵖⁿ⁻¹ is evaluated
 /// (it is infinite at 0 for n < 1). The flow stress itself is not floored.
@@ -764,7 +772,7 @@ impl Material for JohnsonCook {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> Result<PointOutput, MaterialError> {
-        self.plane(input, history_old, history_new, None, false)
+        self.plane_fast(input, history_old, history_new, None, false)
     }
     fn update_with_tangent(
         &self,
@@ -772,7 +780,9 @@ impl Material for JohnsonCook {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> Result<(PointOutput, Tangent2), MaterialError> {
-        self.plane_tangent(input, history_old, history_new, false)
+        let mut a = [[0.0; 4]; 4];
+        let out = self.plane_fast(input, history_old, history_new, Some(&mut a), false)?;
+        Ok((out, a))
     }
     fn stability_tangent(
         &self,
@@ -780,7 +790,9 @@ impl Material for JohnsonCook {
         history_old: &[f64],
         history_new: &mut [f64],
     ) -> Result<Tangent2, MaterialError> {
-        Ok(self.plane_tangent(input, history_old, history_new, true)?.1)
+        let mut a = [[0.0; 4]; 4];
+        self.plane_fast(input, history_old, history_new, Some(&mut a), true)?;
+        Ok(a)
     }
     fn name(&self) -> &'static str {
         "johnson_cook"
@@ -791,6 +803,32 @@ impl Material for JohnsonCook {
 }
 
 impl JohnsonCook {
+    /// The plane-strain update through the 3D core (F₃₃ = 1): the
+    /// reference for the specialised path that [`Material::update`] uses
+    /// (same results to round-off; slower).
+    pub fn update_plane_via_3d(
+        &self,
+        input: &PointInput,
+        history_old: &[f64],
+        history_new: &mut [f64],
+    ) -> Result<PointOutput, MaterialError> {
+        self.plane(input, history_old, history_new, None, false)
+    }
+
+    /// The plane-strain update and its in-plane tangent block through the
+    /// 3D core (`rate_free`: without the viscous term, as
+    /// [`Material::stability_tangent`]): the reference for
+    /// [`Material::update_with_tangent`].
+    pub fn update_plane_with_tangent_via_3d(
+        &self,
+        input: &PointInput,
+        history_old: &[f64],
+        history_new: &mut [f64],
+        rate_free: bool,
+    ) -> Result<(PointOutput, Tangent2), MaterialError> {
+        self.plane_tangent(input, history_old, history_new, rate_free)
+    }
+
     /// The plane-strain update and its in-plane tangent block (`rate_free`:
     /// without the viscous term, for the stability check).
     fn plane_tangent(

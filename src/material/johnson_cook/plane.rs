@@ -1,0 +1,553 @@
+//! The plane-strain Johnson–Cook point update, specialised.
+//!
+//! Same model, same algorithm and the same exact consistent tangent as the
+//! 3D core ([`JohnsonCook::update3`], which stays the reference; the
+//! module docs of `johnson_cook` hold the full derivation). What changes is
+//! only how the numbers are computed, using the structure of plane strain
+//! and of the Johnson–Cook form:
+//!
+//! # 1. Closed-form spectral decomposition
+//!
+//! F is block-diagonal with F₃₃ = 1 and the history keeps C_p⁻¹ block
+//! diagonal, so b_tr = F C_p,n⁻¹ Fᵀ is
+//! ```text
+//! b_tr = [ b_xx b_xy 0 ; b_xy b_yy 0 ; 0 0 b_zz ],   b_zz = C⁻¹_p,zz,
+//! ```
+//! and z is a principal direction (n₃ = e_z, λ₃ = b_zz). The in-plane block
+//! has, with m = ½(b_xx + b_yy), h = ½(b_xx − b_yy), ρ = √(h² + b_xy²),
+//! ```text
+//! λ₁ = m + ρ,  λ₂ = m − ρ,  n₁ = (c, s),  n₂ = (−s, c),
+//! cos 2θ = h/ρ,  sin 2θ = b_xy/ρ,
+//! h ≥ 0:  c = √(½(1 + h/ρ)),  s = b_xy/(2ρc)     (c ≥ 1/√2, no cancellation)
+//! h < 0:  s = √(½(1 − h/ρ)),  c = b_xy/(2ρs)     (s ≥ 1/√2)
+//! ρ = 0:  c = 1, s = 0 (any basis of the repeated eigenvalue).
+//! ```
+//! Every output is an isotropic function of b_tr evaluated through
+//! Q diag(·) Qᵀ, so the choice of basis at ρ = 0 (or the swap of λ₁, λ₂)
+//! changes nothing but round-off; the tangent's divided difference
+//! g₁₂ is the cancellation-free form of the 3D core.
+//!
+//! # 2. The return map with few transcendental calls
+//!
+//! The residual is the 3D core's, r(Δγ) = q_tr − 3μΔγ − σ_y(ε̄ᵖₙ + Δγ,
+//! Δγ/Δt, T(Δγ)), with the same bracket [0, q_tr/3μ], the same split at the
+//! rate kink x_k = ε̇₀Δt, the same bisection fallbacks and the same stopping
+//! rule (|r| ≤ 10⁻¹⁴ q_tr or a bracket of 4 ulps); only the evaluation and
+//! the iteration variable on the rate branch differ:
+//!
+//! * ε^n = exp(n ln ε) (one ln/exp pair instead of `powf`), and
+//!   n B ε^{n−1} = n B εⁿ/ε (no second power); at ε̄ᵖₙ = 0, ln ε = ln Δγ.
+//! * On the rate branch (Δγ > x_k) the unknown is z = ln(Δγ/x_k):
+//!   Δγ = x_k e^z (one exp) and the rate factor 1 + C ln(ε̇*) = 1 + C z is
+//!   free, so one residual costs ln ε, exp(n ln ε), exp z — and at
+//!   ε̄ᵖₙ = 0 only the two exps. Newton in z, z ← z + r/(Δγ (3μ + H))
+//!   (dr/dz = Δγ dr/dΔγ), starting at the kink z = 0, converges in ~4
+//!   steps where Newton in Δγ from the right end takes ~6: r is nearly
+//!   linear in z while the rate term dominates (σ_y C z) and turns concave
+//!   (−3μ x_k e^z) where 3μΔγ takes over, so after the first step the
+//!   iterates approach the root from the right monotonically.
+//! * The kink evaluation is reused: its value with rate factor 1 is the
+//!   first rate-branch iterate (z = 0) and, with the rate slope
+//!   C σ_y/x_k removed, the start of the rate-free branch.
+//! * The thermal factor 1 − T*ᵐ and its slope are computed once per update
+//!   when the temperature is held (`heating = 0`); with `heating > 0`
+//!   T = Tₙ + κΔγ(q_tr − 3μΔγ) changes with every iterate and the factor is
+//!   re-evaluated (T*ᵐ = exp(m ln T*), or T* itself when m = 1).
+//! * Elastic screening without any transcendental: σ_y(ε̄ᵖₙ, 0, T) ≥
+//!   A(1 − T*ᵐ), so q_tr ≤ A(1 − T*ᵐ) is elastic; and, with the temperature
+//!   held, r(x_k) > 0 implies r(0) > 0 (σ_y is nondecreasing in Δγ), so a
+//!   point plastic on the rate branch never evaluates σ_y(ε̄ᵖₙ, 0, T).
+//!
+//! # 3. Update and tangent in 2×2 blocks
+//!
+//! With a = 1 − 3μΔγ/q_tr and ε_a = ½ ln λ_a (a = 1, 2, 3):
+//! ```text
+//! ε_e,a = ⅓ tr ε + a dev(ε)_a,   τ_a = K tr ε + 2μ a dev(ε)_a,
+//! τ_xx = c²τ₁ + s²τ₂,  τ_yy = s²τ₁ + c²τ₂,  τ_xy = cs(τ₁ − τ₂),  τ_zz = τ₃,
+//! P = τ F⁻ᵀ (2×2),  σ = τ/J,
+//! b_e,a = exp(2ε_e,a) (a = 1, 2),  b_e,3 = λ₁λ₂λ₃/(b_e,1 b_e,2)
+//!        (det b_e = det b_tr: the exponential map is isochoric),
+//! C_p⁻¹ = F⁻¹ b_e F⁻ᵀ (in-plane block),  C⁻¹_p,zz = b_e,3.
+//! ```
+//! Tangent: Derivation (ii)–(v) of the 3D core for the four in-plane unit
+//! dF = e_k⊗e_l. Because Q₃ₖ = 0 and M_l3 = (C_p⁻¹Fᵀ)_l3 = 0 for in-plane
+//! k, l, d̂b_a3 = d̂b_33 = 0: only the 2×2 block of d̂b is non-zero, and
+//! dP_ij = dτ_im F⁻ᵀ_mj (i, j in-plane) reads only the in-plane dτ, since
+//! F⁻ᵀ_3j = 0. Hence, for each (k, l),
+//! ```text
+//! d̂b_ab = Q_ka (MQ)_lb + Q_kb (MQ)_la                    (a, b ∈ {1, 2})
+//! d̂τ_aa = Σ_{b=1,2} D_ab d̂b_bb / (2λ_b),   d̂τ_12 = 2μa g₁₂ d̂b_12,
+//! D_ab = K + 2μa(δ_ab − ⅓) + 6μ²(Δγ/q_tr − (1 − s_q)/(3μ + H)) N̄_a N̄_b,
+//! dP = Q d̂τ (Qᵀ F⁻ᵀ) − P_il F⁻ᵀ_kj,
+//! ```
+//! with N̄ the unit 3-vector of principal deviatoric trial stress (its third
+//! component enters only through the norm) and g₁₂ the half-log divided
+//! difference. This is the 3D tangent's in-plane block term by term (the
+//! 3D sums over the third eigen-index vanish identically), so it is exact
+//! in the same sense; `tests/jc_plane_fast.rs` checks it against the 3D
+//! core and the finite-difference tests check both.
+
+use super::{half_log_divided_difference, JohnsonCook, EQPS_FLOOR, MAX_ITER};
+use crate::material::{MaterialError, PointInput, PointOutput, Tangent2};
+
+/// What the return map hands back: Δγ, σ_y, H = dσ_y/dΔγ along the
+/// residual, s_q = ∂σ_y/∂q_tr (heating) and H without its viscous part.
+type ReturnMap = (f64, f64, f64, f64, f64);
+
+/// One residual evaluation: r, σ_y, H, s_q, H_rate.
+#[derive(Clone, Copy)]
+struct Eval {
+    r: f64,
+    sy: f64,
+    /// H = h_free + the viscous slope.
+    h: f64,
+    /// H without the viscous slope (kept apart: that slope can exceed it by
+    /// far more than 1/ε near first yield, so h − h_rate would cancel).
+    h_free: f64,
+    sq: f64,
+}
+
+/// Per-update constants of the flow stress, hoisted out of the Newton loop.
+struct Flow {
+    a: f64,
+    b: f64,
+    n: f64,
+    c: f64,
+    mu3: f64,
+    kappa: f64,
+    q_tr: f64,
+    eqps_n: f64,
+    /// n B EQPS_FLOOR^{n−1}: the slope below the floor.
+    d_hard_floor: f64,
+    t: f64,
+    t_room: f64,
+    t_span: f64,
+    m: f64,
+    /// 1 − T*ᵐ and d(1 − T*ᵐ)/dT at the held temperature.
+    th0: f64,
+    dth0: f64,
+}
+
+impl Flow {
+    /// 1 − T*ᵐ and its slope at temperature `t` (as
+    /// [`super::JohnsonCookFlow::evaluate`]: (1, 0) at or below room
+    /// temperature, (0, 0) at or above melt).
+    #[inline]
+    fn thermal(&self, t: f64) -> (f64, f64) {
+        let ts = (t - self.t_room) / self.t_span;
+        if ts > 0.0 && ts < 1.0 {
+            let tm = if self.m == 1.0 {
+                ts
+            } else {
+                (self.m * ts.ln()).exp()
+            };
+            (1.0 - tm, -self.m * tm / ts / self.t_span)
+        } else if ts <= 0.0 {
+            (1.0, 0.0)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// A + B εⁿ and its slope (floored), given ε and (when known) ln ε.
+    #[inline]
+    fn hardening(&self, e: f64, ln_e: Option<f64>) -> (f64, f64) {
+        if e > 0.0 {
+            let en = (self.n * ln_e.unwrap_or_else(|| e.ln())).exp();
+            let d = if e > EQPS_FLOOR {
+                self.n * self.b * en / e
+            } else {
+                self.d_hard_floor
+            };
+            (self.a + self.b * en, d)
+        } else {
+            (self.a, self.d_hard_floor)
+        }
+    }
+
+    /// The residual at Δγ = x. `rate`: Some(z = ln(x/x_k)) on the rate
+    /// branch (factor 1 + C z, viscous slope C σ/x), None on the rate-free
+    /// one. `ln_x`: ln x when known (used for ln ε at ε̄ᵖₙ = 0).
+    #[inline]
+    fn eval(&self, x: f64, rate: Option<f64>, ln_x: Option<f64>) -> Eval {
+        let e = self.eqps_n + x;
+        let ln_e = if self.eqps_n == 0.0 { ln_x } else { None };
+        let (hard, d_hard) = self.hardening(e, ln_e);
+        let (th, dth) = if self.kappa == 0.0 {
+            (self.th0, self.dth0)
+        } else {
+            self.thermal(self.t + self.kappa * x * (self.q_tr - self.mu3 * x))
+        };
+        let (rf, h_rate) = match rate {
+            Some(z) => (1.0 + self.c * z, hard * th * self.c / x),
+            None => (1.0, 0.0),
+        };
+        let sy = hard * rf * th;
+        let d_temp = hard * rf * dth;
+        let h_free = d_hard * rf * th + d_temp * self.kappa * (self.q_tr - 2.0 * self.mu3 * x);
+        Eval {
+            r: self.q_tr - self.mu3 * x - sy,
+            sy,
+            h: h_free + h_rate,
+            h_free,
+            sq: d_temp * self.kappa * x,
+        }
+    }
+}
+
+/// The bracket fallback of the 3D core: geometric while the bracket spans
+/// decades, then halving.
+#[inline]
+fn fallback(lo: f64, hi: f64) -> f64 {
+    if lo == 0.0 {
+        1e-3 * hi
+    } else if hi > 4.0 * lo {
+        (lo * hi).sqrt()
+    } else {
+        0.5 * (lo + hi)
+    }
+}
+
+fn not_converged(r: f64) -> MaterialError {
+    MaterialError::NotConverged {
+        what: "johnson_cook return map",
+        iterations: MAX_ITER,
+        residual: r,
+    }
+}
+
+impl JohnsonCook {
+    /// The plane-strain update (module docs): `tangent` receives the
+    /// in-plane consistent tangent (`rate_free`: without the viscous term).
+    pub(super) fn plane_fast(
+        &self,
+        input: &PointInput,
+        history_old: &[f64],
+        history_new: &mut [f64],
+        tangent: Option<&mut Tangent2>,
+        rate_free: bool,
+    ) -> Result<PointOutput, MaterialError> {
+        if history_old.len() < 5 || history_new.len() < 5 {
+            return Err(MaterialError::InvalidInput {
+                what: "johnson_cook history length",
+                value: history_old.len().min(history_new.len()) as f64,
+            });
+        }
+        let f = &input.f;
+        let dt = input.dt;
+        let temperature = input.temperature.unwrap_or(self.flow.t_room);
+        let j = f[0] * f[3] - f[1] * f[2];
+        if j.is_nan() || j <= 0.0 || !j.is_finite() {
+            return Err(MaterialError::Inverted { det_f: j });
+        }
+        if dt.is_nan() || dt < 0.0 || dt.is_infinite() {
+            return Err(MaterialError::InvalidInput {
+                what: "dt",
+                value: dt,
+            });
+        }
+        if !temperature.is_finite() {
+            return Err(MaterialError::InvalidInput {
+                what: "temperature",
+                value: temperature,
+            });
+        }
+        let h = history_old;
+        let (cxx, cyy, cxy, czz, eqps_n) = (h[0], h[1], h[2], h[3], h[4]);
+        let mu = self.mu;
+        let k = self.bulk();
+        // M = C_p⁻¹ Fᵀ (in-plane), b = F M.
+        let m = [
+            cxx * f[0] + cxy * f[1],
+            cxx * f[2] + cxy * f[3],
+            cxy * f[0] + cyy * f[1],
+            cxy * f[2] + cyy * f[3],
+        ];
+        let bxx = f[0] * m[0] + f[1] * m[2];
+        let byy = f[2] * m[1] + f[3] * m[3];
+        let bxy = 0.5 * ((f[0] * m[1] + f[1] * m[3]) + (f[2] * m[0] + f[3] * m[2]));
+        // Closed-form eigen-decomposition (module docs, 1).
+        let mean = 0.5 * (bxx + byy);
+        let hd = 0.5 * (bxx - byy);
+        let rad = (hd * hd + bxy * bxy).sqrt();
+        let (c, s) = if rad == 0.0 {
+            (1.0, 0.0)
+        } else if hd >= 0.0 {
+            let c = (0.5 * (1.0 + hd / rad)).sqrt();
+            (c, bxy / (2.0 * rad * c))
+        } else {
+            let s = (0.5 * (1.0 - hd / rad)).sqrt();
+            (bxy / (2.0 * rad * s), s)
+        };
+        let lam = [mean + rad, mean - rad, czz];
+        if lam.iter().any(|&l| l.is_nan() || l <= 0.0) {
+            return Err(MaterialError::Inverted { det_f: j });
+        }
+        let eps = [0.5 * lam[0].ln(), 0.5 * lam[1].ln(), 0.5 * lam[2].ln()];
+        let tr = eps[0] + eps[1] + eps[2];
+        let dev = eps.map(|e| e - tr / 3.0);
+        let s_tr = dev.map(|d| 2.0 * mu * d);
+        let s_norm = (s_tr[0] * s_tr[0] + s_tr[1] * s_tr[1] + s_tr[2] * s_tr[2]).sqrt();
+        let q_tr = 1.5_f64.sqrt() * s_norm;
+
+        let fl = &self.flow;
+        let mut flow = Flow {
+            a: fl.a,
+            b: fl.b,
+            n: fl.n,
+            c: fl.c,
+            mu3: 3.0 * mu,
+            kappa: self.heating,
+            q_tr,
+            eqps_n,
+            d_hard_floor: fl.n * fl.b * EQPS_FLOOR.powf(fl.n - 1.0),
+            t: temperature,
+            t_room: fl.t_room,
+            t_span: fl.t_melt - fl.t_room,
+            m: fl.m,
+            th0: 1.0,
+            dth0: 0.0,
+        };
+        (flow.th0, flow.dth0) = flow.thermal(temperature);
+        let (dgamma, sy, hh, sq, h_free) = self.return_map_fast(&flow, dt)?;
+        let plastic = dgamma > 0.0;
+        let a = if plastic {
+            1.0 - 3.0 * mu * dgamma / q_tr
+        } else {
+            1.0
+        };
+        let eps_e = [0, 1, 2].map(|i| tr / 3.0 + a * dev[i]);
+        let tau_p = [0, 1, 2].map(|i| k * tr + a * s_tr[i]);
+        let (cc, ss, cs) = (c * c, s * s, c * s);
+        let tau = [
+            cc * tau_p[0] + ss * tau_p[1],
+            cs * (tau_p[0] - tau_p[1]),
+            ss * tau_p[0] + cc * tau_p[1],
+        ]; // xx, xy, yy
+        let ij = 1.0 / j;
+        let fit = [f[3] * ij, -f[2] * ij, -f[1] * ij, f[0] * ij];
+        let p = [
+            tau[0] * fit[0] + tau[1] * fit[2],
+            tau[0] * fit[1] + tau[1] * fit[3],
+            tau[1] * fit[0] + tau[2] * fit[2],
+            tau[1] * fit[1] + tau[2] * fit[3],
+        ];
+        if plastic {
+            let be1 = (2.0 * eps_e[0]).exp();
+            let be2 = (2.0 * eps_e[1]).exp();
+            let be3 = lam[0] * lam[1] * lam[2] / (be1 * be2);
+            let be = [cc * be1 + ss * be2, cs * (be1 - be2), ss * be1 + cc * be2];
+            // C_p⁻¹ = F⁻ᵀᵀ b_e F⁻ᵀ: first X = b_e F⁻ᵀ, then F⁻ᵀᵀ X.
+            let x = [
+                be[0] * fit[0] + be[1] * fit[2],
+                be[0] * fit[1] + be[1] * fit[3],
+                be[1] * fit[0] + be[2] * fit[2],
+                be[1] * fit[1] + be[2] * fit[3],
+            ];
+            let pxx = fit[0] * x[0] + fit[2] * x[2];
+            let pyy = fit[1] * x[1] + fit[3] * x[3];
+            let pxy = 0.5 * ((fit[0] * x[1] + fit[2] * x[3]) + (fit[1] * x[0] + fit[3] * x[2]));
+            history_new[..5].copy_from_slice(&[pxx, pyy, pxy, be3, eqps_n + dgamma]);
+        } else {
+            // Elastic: the history is copied (bit for bit).
+            history_new[..5].copy_from_slice(&h[..5]);
+        }
+        let ee = eps_e[0] * eps_e[0] + eps_e[1] * eps_e[1] + eps_e[2] * eps_e[2];
+        let energy = 0.5 * self.lambda * tr * tr + mu * ee;
+
+        if let Some(at) = tangent {
+            let c1 = 2.0 * mu * a;
+            // `rate_free`: H without the viscous slope, as computed (not
+            // H − H_rate, which cancels when the viscous slope dominates).
+            let hh = if rate_free { h_free } else { hh };
+            let (c2, nb) = if plastic && s_norm > 0.0 {
+                (
+                    6.0 * mu * mu * (dgamma / q_tr - (1.0 - sq) / (3.0 * mu + hh)),
+                    [s_tr[0] / s_norm, s_tr[1] / s_norm],
+                )
+            } else {
+                (0.0, [0.0; 2])
+            };
+            // dg[a][b] = D_ab/(2λ_b), a, b ∈ {1, 2}.
+            let mut dg = [[0.0; 2]; 2];
+            for (ia, row) in dg.iter_mut().enumerate() {
+                for (ib, v) in row.iter_mut().enumerate() {
+                    let delta = if ia == ib { 1.0 } else { 0.0 };
+                    *v = (k + c1 * (delta - 1.0 / 3.0) + c2 * nb[ia] * nb[ib]) / (2.0 * lam[ib]);
+                }
+            }
+            let g12 = c1 * half_log_divided_difference(lam[0], lam[1]);
+            // Q = [[c, −s], [s, c]] (columns n₁, n₂), row-major.
+            let q = [c, -s, s, c];
+            // MQ and Qᵀ F⁻ᵀ.
+            let mq = [
+                m[0] * q[0] + m[1] * q[2],
+                m[0] * q[1] + m[1] * q[3],
+                m[2] * q[0] + m[3] * q[2],
+                m[2] * q[1] + m[3] * q[3],
+            ];
+            let qt_fit = [
+                q[0] * fit[0] + q[2] * fit[2],
+                q[0] * fit[1] + q[2] * fit[3],
+                q[1] * fit[0] + q[3] * fit[2],
+                q[1] * fit[1] + q[3] * fit[3],
+            ];
+            for kk in 0..2 {
+                for ll in 0..2 {
+                    let (qk, ml) = ([q[2 * kk], q[2 * kk + 1]], [mq[2 * ll], mq[2 * ll + 1]]);
+                    let db11 = 2.0 * qk[0] * ml[0];
+                    let db22 = 2.0 * qk[1] * ml[1];
+                    let db12 = qk[0] * ml[1] + qk[1] * ml[0];
+                    let t11 = dg[0][0] * db11 + dg[0][1] * db22;
+                    let t22 = dg[1][0] * db11 + dg[1][1] * db22;
+                    let t12 = g12 * db12;
+                    // Y = d̂τ (Qᵀ F⁻ᵀ), dP = Q Y.
+                    let y = [
+                        t11 * qt_fit[0] + t12 * qt_fit[2],
+                        t11 * qt_fit[1] + t12 * qt_fit[3],
+                        t12 * qt_fit[0] + t22 * qt_fit[2],
+                        t12 * qt_fit[1] + t22 * qt_fit[3],
+                    ];
+                    let col = 2 * kk + ll;
+                    for i in 0..2 {
+                        for jj in 0..2 {
+                            let dp = q[2 * i] * y[jj] + q[2 * i + 1] * y[2 + jj];
+                            at[2 * i + jj][col] = dp - p[2 * i + ll] * fit[2 * kk + jj];
+                        }
+                    }
+                }
+            }
+        }
+
+        Ok(PointOutput {
+            p,
+            cauchy: [tau[0] * ij, tau[1] * ij, tau[1] * ij, tau[2] * ij],
+            sigma_zz: tau_p[2] * ij,
+            energy_density: energy,
+            plastic_work: dgamma * sy,
+        })
+    }
+
+    /// The return map of the 3D core ([`JohnsonCook`]'s `return_map`),
+    /// evaluated as in the module docs (2). Elastic: (0, σ_y0, 0, 0, 0).
+    fn return_map_fast(&self, fl: &Flow, dt: f64) -> Result<ReturnMap, MaterialError> {
+        let q_tr = fl.q_tr;
+        // σ_y(ε̄ᵖₙ, 0, T) ≥ A(1 − T*ᵐ) (B εⁿ ≥ 0): elastic without a
+        // transcendental call; at ε̄ᵖₙ = 0 this is the whole yield test.
+        let sy_floor = fl.a * fl.th0;
+        if q_tr <= sy_floor {
+            return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
+        }
+        let yields = || {
+            let sy0 = if fl.eqps_n == 0.0 {
+                sy_floor
+            } else {
+                fl.hardening(fl.eqps_n, None).0 * fl.th0
+            };
+            q_tr > sy0
+        };
+        let mut lo = 0.0;
+        let mut hi = q_tr / fl.mu3;
+        let xk = dt * self.flow.ref_rate;
+        let held = fl.kappa == 0.0;
+        // With heating the temperature of the step depends on Δγ and σ_y
+        // need not grow with Δγ: test the yield first, as the 3D core.
+        if !held && !yields() {
+            return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
+        }
+        let mut start: Option<Eval> = None;
+        if dt > 0.0 && xk > lo && xk < hi {
+            // ln ε = ln Δγ is needed only at ε̄ᵖₙ = 0.
+            let ln_xk = if fl.eqps_n == 0.0 {
+                Some(xk.ln())
+            } else {
+                None
+            };
+            let ek = fl.eval(xk, Some(0.0), ln_xk);
+            if ek.r > 0.0 {
+                // Plastic (held temperature: r(0) ≥ r(x_k) > 0), root on
+                // the rate branch.
+                return self.rate_branch(fl, xk, ln_xk.unwrap_or(0.0), hi, ek);
+            }
+            if held && !yields() {
+                return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
+            }
+            hi = xk;
+            // The same point on the rate-free branch: no viscous slope.
+            start = Some(Eval { h: ek.h_free, ..ek });
+        } else if held && !yields() {
+            return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
+        }
+        // Rate-free branch (below the kink, or Δt = 0, or the kink beyond
+        // the bracket): Newton in Δγ from the upper end, as the 3D core.
+        let tol = 1e-14 * q_tr;
+        let mut x = hi;
+        let mut ev = match start {
+            Some(e) => e,
+            None => fl.eval(x, None, None),
+        };
+        for _ in 0..MAX_ITER {
+            if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
+                return Ok((x, ev.sy, ev.h, ev.sq, ev.h_free));
+            }
+            if ev.r > 0.0 {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            let slope = fl.mu3 + ev.h;
+            let mut xn = if slope > 0.0 {
+                x + ev.r / slope
+            } else {
+                f64::NAN
+            };
+            if !(xn > lo && xn < hi) {
+                xn = fallback(lo, hi);
+            }
+            x = xn;
+            ev = fl.eval(x, None, None);
+        }
+        Err(not_converged(ev.r))
+    }
+
+    /// Newton in z = ln(Δγ/x_k) on the rate branch (Δγ ∈ (x_k, hi)),
+    /// starting from the kink evaluation `ek` (z = 0); `ln_xk` = ln x_k
+    /// (read only at ε̄ᵖₙ = 0).
+    fn rate_branch(
+        &self,
+        fl: &Flow,
+        xk: f64,
+        ln_xk: f64,
+        mut hi: f64,
+        ek: Eval,
+    ) -> Result<ReturnMap, MaterialError> {
+        let tol = 1e-14 * fl.q_tr;
+        let mut lo = xk;
+        let (mut x, mut z, mut ev) = (xk, 0.0, ek);
+        for _ in 0..MAX_ITER {
+            if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
+                return Ok((x, ev.sy, ev.h, ev.sq, ev.h_free));
+            }
+            if ev.r > 0.0 {
+                lo = x;
+            } else {
+                hi = x;
+            }
+            let slope = fl.mu3 + ev.h;
+            let (mut zn, mut xn) = (f64::NAN, f64::NAN);
+            if slope > 0.0 {
+                zn = z + ev.r / (x * slope);
+                xn = xk * zn.exp();
+            }
+            if !(xn > lo && xn < hi) {
+                xn = fallback(lo, hi);
+                zn = (xn / xk).ln();
+            }
+            x = xn;
+            z = zn;
+            // ln x = ln x_k + z (used when ε̄ᵖₙ = 0, where ε = x).
+            ev = fl.eval(x, Some(z), Some(ln_xk + z));
+        }
+        Err(not_converged(ev.r))
+    }
+}
