@@ -50,23 +50,52 @@ pub fn format_info(i: &SceneInfo, end: f64) -> String {
     s
 }
 
-/// A square plate of side `side` with the given spacing, fixed on the left,
-/// with an initial velocity, for timing the explicit step.
+/// The material of the `cpm bench` plate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchMaterial {
+    /// Neo-Hookean (elastic), the plate fixed on the left with an initial
+    /// velocity of (1, 0.5) m/s.
+    #[value(name = "neo_hookean", alias = "neo-hookean")]
+    NeoHookean,
+    /// Johnson–Cook (the `jc_illustrative` constants of
+    /// problems/materials.toml, heat off), the plate stretched at
+    /// ε̇ = 1000 /s: both x edges pulled apart at ±50 m/s and the initial
+    /// velocity the matching linear profile v_x = ε̇(x − 0.05) (in 50
+    /// strips), so every point strains plastically once the elastic strain
+    /// is used up; the timing starts when at least half of the points are
+    /// yielding (see [`explicit_step`]).
+    #[value(name = "johnson_cook", alias = "johnson-cook")]
+    JohnsonCook,
+}
+
+impl BenchMaterial {
+    fn label(self) -> &'static str {
+        match self {
+            BenchMaterial::NeoHookean => "neo_hookean",
+            BenchMaterial::JohnsonCook => "johnson_cook",
+        }
+    }
+}
+
+/// Most warm-up steps of the Johnson–Cook bench before the timing starts.
+pub const JC_MAX_WARMUP: usize = 5000;
+
+/// Pull speed of the Johnson–Cook bench plate's x edges [m/s].
+const JC_PULL: f64 = 50.0;
+/// Strips of the Johnson–Cook bench plate's linear initial velocity.
+const JC_STRIPS: usize = 50;
+
+/// A square plate of side 0.1 m with the given spacing, for timing the
+/// explicit step: neo-Hookean fixed on the left with an initial velocity,
+/// or Johnson–Cook in uniform plastic stretching ([`BenchMaterial`]).
 pub fn bench_problem(
     spacing: f64,
     integration: ps::Integration,
     mass: ps::MassKind,
+    material: BenchMaterial,
 ) -> ps::Problem {
-    let text = format!(
-        r#"
-[geometry]
-shape = {{ kind = "rectangle", origin = [0.0, 0.0], size = [0.1, 0.1] }}
-[particles]
-spacing = {spacing:e}
-arrangement = "regular"
-[discretization]
-integration = "{}"
-mass = "{}"
+    let loading = match material {
+        BenchMaterial::NeoHookean => r#"
 [material]
 model = "neo_hookean"
 density = 8000.0
@@ -77,6 +106,71 @@ kind = "fixed"
 segment = [[0.0, 0.0], [0.0, 0.1]]
 [[initial_velocity]]
 velocity = [1.0, 0.5]
+"#
+        .to_string(),
+        BenchMaterial::JohnsonCook => {
+            let mut t = format!(
+                r#"
+[material]
+model = "johnson_cook"
+density = 8000.0
+youngs_modulus = 190.0e9
+poisson_ratio = 0.3
+a = 1.5e9
+b = 0.5e9
+n = 0.3
+c = 0.015
+m = 1.0
+reference_rate = 1.0
+room_temperature = 293.0
+melting_temperature = 1800.0
+source = "illustrative constants (jc_illustrative), not fitted to any steel"
+[[boundary]]
+kind = "velocity"
+segment = [[0.0, 0.0], [0.0, 0.1]]
+velocity = [{m:e}, 0.0]
+components = "x"
+[[boundary]]
+kind = "velocity"
+segment = [[0.1, 0.0], [0.1, 0.1]]
+velocity = [{p:e}, 0.0]
+components = "x"
+"#,
+                m = -JC_PULL,
+                p = JC_PULL
+            );
+            // v_x = ε̇ (x − 0.05), ε̇ = 2 v/0.1, piecewise constant at the
+            // strip centres (strips overlap by nothing: [x0, x1) boxes,
+            // the last one closed by its margin).
+            use std::fmt::Write;
+            let w = 0.1 / JC_STRIPS as f64;
+            for i in 0..JC_STRIPS {
+                let (x0, x1) = (i as f64 * w, (i + 1) as f64 * w);
+                let xc = 0.5 * (x0 + x1);
+                let v = 2.0 * JC_PULL / 0.1 * (xc - 0.05);
+                let (lo, hi) = (
+                    if i == 0 { -1.0 } else { x0 },
+                    if i + 1 == JC_STRIPS { 1.0 } else { x1 - 1e-12 },
+                );
+                let _ = write!(
+                    t,
+                    "[[initial_velocity]]\nregion = [[{lo:e}, -1.0], [{hi:e}, 1.0]]\nvelocity = [{v:e}, 0.0]\n"
+                );
+            }
+            t
+        }
+    };
+    let text = format!(
+        r#"
+[geometry]
+shape = {{ kind = "rectangle", origin = [0.0, 0.0], size = [0.1, 0.1] }}
+[particles]
+spacing = {spacing:e}
+arrangement = "regular"
+[discretization]
+integration = "{}"
+mass = "{}"
+{loading}
 [time]
 end = 1.0
 "#,
@@ -90,6 +184,30 @@ end = 1.0
         }
     );
     crate::problem::parse(&text, "bench").expect("the bench problem is valid")
+}
+
+/// Fraction of the integration points whose ε̄ᵖ grew from `before` to
+/// `after` (committed histories of `hl` values per point; NaN without a
+/// plastic history).
+fn plastic_fraction(model: &crate::model::Model, before: &[f64], after: &[f64]) -> f64 {
+    let hl = model.material.history_len();
+    if hl == 0 || before.len() != after.len() {
+        return f64::NAN;
+    }
+    let (mut yielding, mut points) = (0usize, 0usize);
+    for (b, a) in before.chunks_exact(hl).zip(after.chunks_exact(hl)) {
+        points += 1;
+        let (eb, ea) = (
+            model.material.equivalent_plastic_strain(b),
+            model.material.equivalent_plastic_strain(a),
+        );
+        if let (Some(eb), Some(ea)) = (eb, ea) {
+            if ea > eb {
+                yielding += 1;
+            }
+        }
+    }
+    yielding as f64 / points.max(1) as f64
 }
 
 /// Measured memory bandwidth of the machine, STREAM style, on arrays of
@@ -211,12 +329,18 @@ pub fn step_traffic(model: &crate::model::Model) -> f64 {
 /// for the given integration schemes and mass matrices, and prints a
 /// Markdown table: the best of three runs of `steps` steps after three
 /// warm-up steps (the minimum is the least disturbed by the machine).
+///
+/// Johnson–Cook: the warm-up runs on (one thread) until at least half of
+/// the integration points yield within a step (at most
+/// [`JC_MAX_WARMUP`] steps), and the table reports the fraction of
+/// points that yielded over the last timed step ("yielding").
 pub fn explicit_step(
     particles: &[usize],
     threads: &[usize],
     steps: usize,
     schemes: &[ps::Integration],
     masses: &[ps::MassKind],
+    material: BenchMaterial,
 ) -> Result<(), crate::Error> {
     println!("Memory bandwidth (STREAM-style, 128 MiB arrays, best of 5; writes counted twice):\n");
     println!("| threads | read [GB/s] | copy [GB/s] | triad [GB/s] |");
@@ -232,24 +356,42 @@ pub fn explicit_step(
         );
     }
     println!();
-    println!("| particles | integration | mass | threads | points | neighbours/point | set-up [s] | bytes/particle | ns per particle-step | ns per point-step | traffic [B/particle-step] | bandwidth bound [ns/particle-step] | of the bound |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| material | particles | integration | mass | threads | points | neighbours/point | set-up [s] | bytes/particle | warm-up steps | yielding | ns per particle-step | ns per point-step | traffic [B/particle-step] | bandwidth bound [ns/particle-step] | of the bound |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for &n in particles {
         let spacing = 0.1 / (n as f64).sqrt();
         for &integration in schemes {
             for &mass in masses {
-                let p = bench_problem(spacing, integration, mass);
+                let p = bench_problem(spacing, integration, mass, material);
                 let t0 = Instant::now();
                 let (model, info) = crate::scene::build(&p, true)?;
                 let setup = t0.elapsed().as_secs_f64();
                 let mut solver = Explicit::new(model, info.dt, 1e9)
                     .map_err(|e| crate::run::RunError::Numerical(e, "bench".into()))?;
                 let traffic = step_traffic(&solver.model) / info.particles as f64;
+                // Johnson–Cook: step until half of the points yield.
+                let mut warmup = 0;
+                if material == BenchMaterial::JohnsonCook {
+                    let mut before = solver.history().to_vec();
+                    while warmup < JC_MAX_WARMUP {
+                        solver
+                            .step()
+                            .map_err(|e| crate::run::RunError::Numerical(e, "bench".into()))?;
+                        warmup += 1;
+                        let after = solver.history();
+                        if plastic_fraction(&solver.model, &before, after) >= 0.5 {
+                            break;
+                        }
+                        before.clear();
+                        before.extend_from_slice(after);
+                    }
+                }
                 for (&t, bw) in threads.iter().zip(&bandwidth) {
                     let pool = rayon::ThreadPoolBuilder::new()
                         .num_threads(t)
                         .build()
                         .expect("thread pool");
+                    let mut last = Vec::new();
                     let secs = pool.install(|| {
                         for _ in 0..3 {
                             let _ = solver.step();
@@ -257,13 +399,18 @@ pub fn explicit_step(
                         (0..3)
                             .map(|_| {
                                 let t0 = Instant::now();
-                                for _ in 0..steps {
+                                for k in 0..steps {
+                                    if k + 1 == steps {
+                                        last.clear();
+                                        last.extend_from_slice(solver.history());
+                                    }
                                     let _ = solver.step();
                                 }
                                 t0.elapsed().as_secs_f64()
                             })
                             .fold(f64::INFINITY, f64::min)
                     });
+                    let yielding = plastic_fraction(&solver.model, &last, solver.history());
                     let per = secs * 1e9 / (steps as f64 * info.particles as f64);
                     let per_pt = secs * 1e9 / (steps as f64 * info.integration_points as f64);
                     // The bound: the traffic at the copy kernel's rate
@@ -275,7 +422,8 @@ pub fn explicit_step(
                         f64::NAN
                     };
                     println!(
-                        "| {} | {:?} | {:?} | {} | {} | {:.1} | {:.2} | {:.0} | {:.1} | {:.1} | {:.0} | {:.1} | {:.2} |",
+                        "| {} | {} | {:?} | {:?} | {} | {} | {:.1} | {:.2} | {:.0} | {} | {:.2} | {:.1} | {:.1} | {:.0} | {:.1} | {:.2} |",
+                        material.label(),
                         info.particles,
                         integration,
                         mass,
@@ -284,6 +432,8 @@ pub fn explicit_step(
                         info.neighbours_per_point,
                         setup,
                         info.memory_bytes as f64 / info.particles as f64,
+                        warmup,
+                        yielding,
                         per,
                         per_pt,
                         traffic,

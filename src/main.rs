@@ -108,6 +108,10 @@ enum Command {
         /// Integration schemes to measure: gauss, nodal.
         #[arg(long, value_delimiter = ',', default_value = "gauss,nodal")]
         integration: Vec<String>,
+        /// Material of the plate: neo_hookean (elastic) or johnson_cook
+        /// (timed while at least half of the points yield).
+        #[arg(long, value_enum, default_value_t = cpm::bench::BenchMaterial::NeoHookean)]
+        material: cpm::bench::BenchMaterial,
     },
 }
 
@@ -307,6 +311,7 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
             steps,
             mass,
             integration,
+            material,
         } => {
             use cpm::problem::schema::{Integration, MassKind};
             let bad = |what: &str, v: &str| {
@@ -330,7 +335,7 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
                     v => Err(bad("integration", v)),
                 })
                 .collect::<Result<Vec<_>, _>>()?;
-            cpm::bench::explicit_step(&particles, &threads, steps, &schemes, &masses)?;
+            cpm::bench::explicit_step(&particles, &threads, steps, &schemes, &masses, material)?;
             Ok(())
         }
     }

@@ -117,8 +117,6 @@ struct Flow {
     kappa: f64,
     q_tr: f64,
     eqps_n: f64,
-    /// n B EQPS_FLOOR^{n−1}: the slope below the floor.
-    d_hard_floor: f64,
     t: f64,
     t_room: f64,
     t_span: f64,
@@ -126,6 +124,71 @@ struct Flow {
     /// 1 − T*ᵐ and d(1 − T*ᵐ)/dT at the held temperature.
     th0: f64,
     dth0: f64,
+    /// ε̄ᵖₙⁿ (one exp/ln pair per update, set by the return map once the
+    /// cheap elastic screen has failed; 0 at ε̄ᵖₙ = 0).
+    en_n: f64,
+}
+
+/// Largest argument for which [`exp_small`] and [`binomial_small`] sum
+/// their series instead of calling libm: 1/64, so that successive terms
+/// shrink at least 16-fold.
+const SERIES_MAX: f64 = 1.0 / 64.0;
+
+/// 1/k for the series terms (no division in the loops).
+const RECIP: [f64; 24] = {
+    let mut r = [0.0; 24];
+    let mut k = 1;
+    while k < 24 {
+        r[k] = 1.0 / k as f64;
+        k += 1;
+    }
+    r
+};
+
+/// eᵈ. For |d| ≤ [`SERIES_MAX`] the Taylor series Σ dᵏ/k!, summed until a
+/// term is ≤ 2⁻⁵⁶ of the sum: the remainder is then below |term|·|d|/(k+1)
+/// /(1 − |d|) < 2⁻⁶² of the sum, i.e. the result is exact to round-off (at
+/// most 9 terms at |d| = 1/64, 3 at |d| = 10⁻⁶). Otherwise libm `exp`.
+#[inline]
+fn exp_small(d: f64) -> f64 {
+    if d.abs() <= SERIES_MAX {
+        let (mut term, mut sum) = (1.0, 1.0);
+        for r in RECIP.iter().skip(1) {
+            term *= d * r;
+            sum += term;
+            if term.abs() <= TAIL * sum {
+                break;
+            }
+        }
+        sum
+    } else {
+        d.exp()
+    }
+}
+
+/// Relative size of the last series term kept: 2⁻⁵⁶.
+const TAIL: f64 = 1.0 / 72_057_594_037_927_936.0;
+
+/// (1 + t)ⁿ for 0 ≤ t ≤ [`SERIES_MAX`] and 0 < n ≤ 4 by the binomial
+/// series Σ C(n, k) tᵏ, summed until a term is ≤ 2⁻⁵⁶ of the sum: the
+/// ratio of successive terms is |n − k| t/(k + 1) ≤ 4t ≤ 1/16, so the
+/// remainder is below |term|/15, exact to round-off (≤ 12 terms; at
+/// t = 10⁻³, 6). None outside that range (the caller uses exp/ln).
+#[inline]
+fn binomial_small(t: f64, n: f64) -> Option<f64> {
+    if !(0.0..=SERIES_MAX).contains(&t) || n > 4.0 {
+        return None;
+    }
+    let (mut term, mut sum, mut k) = (1.0, 1.0, 0.0);
+    for r in RECIP.iter().skip(1) {
+        term *= (n - k) * r * t;
+        sum += term;
+        k += 1.0;
+        if term.abs() <= TAIL * sum {
+            return Some(sum);
+        }
+    }
+    None
 }
 
 impl Flow {
@@ -149,30 +212,47 @@ impl Flow {
         }
     }
 
-    /// A + B εⁿ and its slope (floored), given ε and (when known) ln ε.
+    /// n B EQPS_FLOOR^{n−1}: the slope at or below the floor (rare: only
+    /// Δγ ≤ 10⁻³⁰ from the virgin state, so not hoisted).
+    #[cold]
+    fn d_hard_floor(&self) -> f64 {
+        self.n * self.b * EQPS_FLOOR.powf(self.n - 1.0)
+    }
+
+    /// εⁿ at ε = ε̄ᵖₙ + x (x ≥ 0): ε̄ᵖₙⁿ (1 + x/ε̄ᵖₙ)ⁿ by the binomial series
+    /// while x ≤ ε̄ᵖₙ/64 (the usual explicit step: no transcendental call),
+    /// else exp(n ln ε); `ln_x` = ln x when known (used at ε̄ᵖₙ = 0, ε = x).
     #[inline]
-    fn hardening(&self, e: f64, ln_e: Option<f64>) -> (f64, f64) {
-        if e > 0.0 {
-            let en = (self.n * ln_e.unwrap_or_else(|| e.ln())).exp();
-            let d = if e > EQPS_FLOOR {
-                self.n * self.b * en / e
-            } else {
-                self.d_hard_floor
-            };
-            (self.a + self.b * en, d)
+    fn pow_n(&self, x: f64, ln_x: Option<f64>) -> f64 {
+        if self.eqps_n > 0.0 {
+            if let Some(g) = binomial_small(x / self.eqps_n, self.n) {
+                return self.en_n * g;
+            }
+            (self.n * (self.eqps_n + x).ln()).exp()
+        } else if x > 0.0 {
+            (self.n * ln_x.unwrap_or_else(|| x.ln())).exp()
         } else {
-            (self.a, self.d_hard_floor)
+            0.0
         }
     }
 
-    /// The residual at Δγ = x. `rate`: Some(z = ln(x/x_k)) on the rate
-    /// branch (factor 1 + C z, viscous slope C σ/x), None on the rate-free
-    /// one. `ln_x`: ln x when known (used for ln ε at ε̄ᵖₙ = 0).
+    /// A + B εⁿ and its slope n B εⁿ/ε (floored), given ε and εⁿ.
     #[inline]
-    fn eval(&self, x: f64, rate: Option<f64>, ln_x: Option<f64>) -> Eval {
-        let e = self.eqps_n + x;
-        let ln_e = if self.eqps_n == 0.0 { ln_x } else { None };
-        let (hard, d_hard) = self.hardening(e, ln_e);
+    fn hardening(&self, e: f64, en: f64) -> (f64, f64) {
+        let d = if e > EQPS_FLOOR {
+            self.n * self.b * en / e
+        } else {
+            self.d_hard_floor()
+        };
+        (self.a + self.b * en, d)
+    }
+
+    /// The residual at Δγ = x with εⁿ = `en` (ε = ε̄ᵖₙ + x). `rate`:
+    /// Some(z = ln(x/x_k)) on the rate branch (factor 1 + C z, viscous
+    /// slope C σ/x), None on the rate-free one.
+    #[inline]
+    fn eval(&self, x: f64, en: f64, rate: Option<f64>) -> Eval {
+        let (hard, d_hard) = self.hardening(self.eqps_n + x, en);
         let (th, dth) = if self.kappa == 0.0 {
             (self.th0, self.dth0)
         } else {
@@ -300,22 +380,24 @@ impl JohnsonCook {
             kappa: self.heating,
             q_tr,
             eqps_n,
-            d_hard_floor: fl.n * fl.b * EQPS_FLOOR.powf(fl.n - 1.0),
             t: temperature,
             t_room: fl.t_room,
             t_span: fl.t_melt - fl.t_room,
             m: fl.m,
             th0: 1.0,
             dth0: 0.0,
+            en_n: 0.0,
         };
         (flow.th0, flow.dth0) = flow.thermal(temperature);
-        let (dgamma, sy, hh, sq, h_free) = self.return_map_fast(&flow, dt)?;
+        let (dgamma, sy, hh, sq, h_free) = self.return_map_fast(&mut flow, dt)?;
         let plastic = dgamma > 0.0;
-        let a = if plastic {
-            1.0 - 3.0 * mu * dgamma / q_tr
+        // 1 − a = 3μΔγ/q_tr, kept as such (b_e below needs it unrounded).
+        let one_minus_a = if plastic {
+            3.0 * mu * dgamma / q_tr
         } else {
-            1.0
+            0.0
         };
+        let a = 1.0 - one_minus_a;
         let eps_e = [0, 1, 2].map(|i| tr / 3.0 + a * dev[i]);
         let tau_p = [0, 1, 2].map(|i| k * tr + a * s_tr[i]);
         let (cc, ss, cs) = (c * c, s * s, c * s);
@@ -333,8 +415,10 @@ impl JohnsonCook {
             tau[1] * fit[1] + tau[2] * fit[3],
         ];
         if plastic {
-            let be1 = (2.0 * eps_e[0]).exp();
-            let be2 = (2.0 * eps_e[1]).exp();
+            // b_e,a = exp(2ε_e,a) = λ_a exp(−2(1 − a) dev_a): 1 − a =
+            // 3μΔγ/q_tr is small in an explicit step, so the series.
+            let be1 = lam[0] * exp_small(-2.0 * one_minus_a * dev[0]);
+            let be2 = lam[1] * exp_small(-2.0 * one_minus_a * dev[1]);
             let be3 = lam[0] * lam[1] * lam[2] / (be1 * be2);
             let be = [cc * be1 + ss * be2, cs * (be1 - be2), ss * be1 + cc * be2];
             // C_p⁻¹ = F⁻ᵀᵀ b_e F⁻ᵀ: first X = b_e F⁻ᵀ, then F⁻ᵀᵀ X.
@@ -430,7 +514,7 @@ impl JohnsonCook {
 
     /// The return map of the 3D core ([`JohnsonCook`]'s `return_map`),
     /// evaluated as in the module docs (2). Elastic: (0, σ_y0, 0, 0, 0).
-    fn return_map_fast(&self, fl: &Flow, dt: f64) -> Result<ReturnMap, MaterialError> {
+    fn return_map_fast(&self, fl: &mut Flow, dt: f64) -> Result<ReturnMap, MaterialError> {
         let q_tr = fl.q_tr;
         // σ_y(ε̄ᵖₙ, 0, T) ≥ A(1 − T*ᵐ) (B εⁿ ≥ 0): elastic without a
         // transcendental call; at ε̄ᵖₙ = 0 this is the whole yield test.
@@ -438,14 +522,12 @@ impl JohnsonCook {
         if q_tr <= sy_floor {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
-        let yields = || {
-            let sy0 = if fl.eqps_n == 0.0 {
-                sy_floor
-            } else {
-                fl.hardening(fl.eqps_n, None).0 * fl.th0
-            };
-            q_tr > sy0
-        };
+        if fl.eqps_n > 0.0 {
+            fl.en_n = (fl.n * fl.eqps_n.ln()).exp();
+        }
+        let fl = &*fl;
+        // σ_y(ε̄ᵖₙ, 0, T) = (A + B ε̄ᵖₙⁿ)(1 − T*ᵐ) < q_tr.
+        let yields = || q_tr > (fl.a + fl.b * fl.en_n) * fl.th0;
         let mut lo = 0.0;
         let mut hi = q_tr / fl.mu3;
         let xk = dt * self.flow.ref_rate;
@@ -463,11 +545,11 @@ impl JohnsonCook {
             } else {
                 None
             };
-            let ek = fl.eval(xk, Some(0.0), ln_xk);
+            let ek = fl.eval(xk, fl.pow_n(xk, ln_xk), Some(0.0));
             if ek.r > 0.0 {
                 // Plastic (held temperature: r(0) ≥ r(x_k) > 0), root on
                 // the rate branch.
-                return self.rate_branch(fl, xk, ln_xk.unwrap_or(0.0), hi, ek);
+                return self.rate_branch(fl, xk, ln_xk.unwrap_or(0.0), hi, ek, fl.pow_n(xk, ln_xk));
             }
             if held && !yields() {
                 return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
@@ -484,7 +566,7 @@ impl JohnsonCook {
         let mut x = hi;
         let mut ev = match start {
             Some(e) => e,
-            None => fl.eval(x, None, None),
+            None => fl.eval(x, fl.pow_n(x, None), None),
         };
         for _ in 0..MAX_ITER {
             if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
@@ -505,7 +587,7 @@ impl JohnsonCook {
                 xn = fallback(lo, hi);
             }
             x = xn;
-            ev = fl.eval(x, None, None);
+            ev = fl.eval(x, fl.pow_n(x, None), None);
         }
         Err(not_converged(ev.r))
     }
@@ -520,10 +602,11 @@ impl JohnsonCook {
         ln_xk: f64,
         mut hi: f64,
         ek: Eval,
+        en_k: f64,
     ) -> Result<ReturnMap, MaterialError> {
         let tol = 1e-14 * fl.q_tr;
         let mut lo = xk;
-        let (mut x, mut z, mut ev) = (xk, 0.0, ek);
+        let (mut x, mut z, mut ev, mut en) = (xk, 0.0, ek, en_k);
         for _ in 0..MAX_ITER {
             if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
                 return Ok((x, ev.sy, ev.h, ev.sq, ev.h_free));
@@ -534,19 +617,32 @@ impl JohnsonCook {
                 hi = x;
             }
             let slope = fl.mu3 + ev.h;
-            let (mut zn, mut xn) = (f64::NAN, f64::NAN);
-            if slope > 0.0 {
-                zn = z + ev.r / (x * slope);
-                xn = xk * zn.exp();
-            }
+            let dz = if slope > 0.0 {
+                ev.r / (x * slope)
+            } else {
+                f64::NAN
+            };
+            // Δγ = x e^{dz}: the series once the steps are small (the
+            // last, converging ones), libm for the first, large ones.
+            let mut xn = if dz.abs() <= SERIES_MAX {
+                x * exp_small(dz)
+            } else {
+                xk * (z + dz).exp()
+            };
+            let mut zn = z + dz;
+            let mut en_next = None;
             if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
                 zn = (xn / xk).ln();
+            } else if fl.eqps_n == 0.0 && (fl.n * dz).abs() <= SERIES_MAX {
+                // ε = Δγ: εⁿ = εⁿ_prev e^{n dz}.
+                en_next = Some(en * exp_small(fl.n * dz));
             }
             x = xn;
             z = zn;
-            // ln x = ln x_k + z (used when ε̄ᵖₙ = 0, where ε = x).
-            ev = fl.eval(x, Some(z), Some(ln_xk + z));
+            // ln x = ln x_k + z (read only at ε̄ᵖₙ = 0, where ε = x).
+            en = en_next.unwrap_or_else(|| fl.pow_n(x, Some(ln_xk + z)));
+            ev = fl.eval(x, en, Some(z));
         }
         Err(not_converged(ev.r))
     }
