@@ -105,6 +105,9 @@ struct Eval {
     /// far more than 1/ε near first yield, so h − h_rate would cancel).
     h_free: f64,
     sq: f64,
+    /// dH/dΔγ on the rate branch with the temperature held (for the Halley
+    /// step); NaN otherwise.
+    dh: f64,
 }
 
 /// Per-update constants of the flow stress, hoisted out of the Newton loop.
@@ -265,12 +268,28 @@ impl Flow {
         let sy = hard * rf * th;
         let d_temp = hard * rf * dth;
         let h_free = d_hard * rf * th + d_temp * self.kappa * (self.q_tr - 2.0 * self.mu3 * x);
+        // dH/dΔγ = (1 − T*ᵐ)[σ_h″ (1 + C z) + 2σ_h′ C/Δγ − σ_h C/Δγ²],
+        // σ_h = A + Bεⁿ, σ_h″ = σ_h′ (n − 1)/ε (temperature held).
+        let dh = match rate {
+            Some(_) if self.kappa == 0.0 => {
+                let e = self.eqps_n + x;
+                let d2 = if e > EQPS_FLOOR {
+                    d_hard * (self.n - 1.0) / e
+                } else {
+                    0.0
+                };
+                let cx = self.c / x;
+                th * (d2 * rf + cx * (2.0 * d_hard - hard / x))
+            }
+            _ => f64::NAN,
+        };
         Eval {
             r: self.q_tr - self.mu3 * x - sy,
             sy,
             h: h_free + h_rate,
             h_free,
             sq: d_temp * self.kappa * x,
+            dh,
         }
     }
 }
@@ -556,7 +575,11 @@ impl JohnsonCook {
             }
             hi = xk;
             // The same point on the rate-free branch: no viscous slope.
-            start = Some(Eval { h: ek.h_free, ..ek });
+            start = Some(Eval {
+                h: ek.h_free,
+                dh: f64::NAN,
+                ..ek
+            });
         } else if held && !yields() {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
@@ -617,8 +640,19 @@ impl JohnsonCook {
                 hi = x;
             }
             let slope = fl.mu3 + ev.h;
+            // Halley in z (cubic convergence: one residual fewer than
+            // Newton in the usual plate step) with r_z = −Δγ S and
+            // r_zz = −Δγ S − Δγ² dH/dΔγ, S = 3μ + H:
+            // dz = 2 r S / (2 Δγ S² + r (S + Δγ dH/dΔγ)); Newton's
+            // dz = r/(Δγ S) when the Halley denominator is not positive
+            // (or with heating, where dH/dΔγ is not formed).
             let dz = if slope > 0.0 {
-                ev.r / (x * slope)
+                let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
+                if den > 0.0 {
+                    2.0 * ev.r * slope / den
+                } else {
+                    ev.r / (x * slope)
+                }
             } else {
                 f64::NAN
             };
