@@ -375,7 +375,7 @@ fn plastic_history(jc: &JohnsonCook, rng: &mut Rng) -> [f64; 5] {
 
 #[test]
 fn plane_fast_path_agrees_with_the_3d_core() {
-    let mut rng = Rng(0x5eed_17);
+    let mut rng = Rng(0x005e_ed17);
     let mut w = Worst {
         stress: 0.0,
         tangent: 0.0,

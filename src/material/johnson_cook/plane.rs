@@ -29,23 +29,38 @@
 //!
 //! # 2. The return map with few transcendental calls
 //!
+//! Per update: three ln for the principal log strains, one exp/ln pair for
+//! ε̄ᵖₙⁿ (only past the elastic screen and only at ε̄ᵖₙ > 0), and on the
+//! rate branch one `exp` per *large* Halley step; everything else is
+//! arithmetic (series exact to round-off).
+//!
 //! The residual is the 3D core's, r(Δγ) = q_tr − 3μΔγ − σ_y(ε̄ᵖₙ + Δγ,
 //! Δγ/Δt, T(Δγ)), with the same bracket [0, q_tr/3μ], the same split at the
 //! rate kink x_k = ε̇₀Δt, the same bisection fallbacks and the same stopping
 //! rule (|r| ≤ 10⁻¹⁴ q_tr or a bracket of 4 ulps); only the evaluation and
 //! the iteration variable on the rate branch differ:
 //!
-//! * ε^n = exp(n ln ε) (one ln/exp pair instead of `powf`), and
-//!   n B ε^{n−1} = n B εⁿ/ε (no second power); at ε̄ᵖₙ = 0, ln ε = ln Δγ.
-//! * On the rate branch (Δγ > x_k) the unknown is z = ln(Δγ/x_k):
-//!   Δγ = x_k e^z (one exp) and the rate factor 1 + C ln(ε̇*) = 1 + C z is
-//!   free, so one residual costs ln ε, exp(n ln ε), exp z — and at
-//!   ε̄ᵖₙ = 0 only the two exps. Newton in z, z ← z + r/(Δγ (3μ + H))
-//!   (dr/dz = Δγ dr/dΔγ), starting at the kink z = 0, converges in ~4
-//!   steps where Newton in Δγ from the right end takes ~6: r is nearly
-//!   linear in z while the rate term dominates (σ_y C z) and turns concave
-//!   (−3μ x_k e^z) where 3μΔγ takes over, so after the first step the
-//!   iterates approach the root from the right monotonically.
+//! * εⁿ at ε = ε̄ᵖₙ + Δγ: ε̄ᵖₙⁿ is one exp/ln pair per update (instead of
+//!   a `powf` per residual), and then εⁿ = ε̄ᵖₙⁿ (1 + t)ⁿ, t = Δγ/ε̄ᵖₙ, by
+//!   the binomial series Σ C(n, k) tᵏ while t ≤ 1/64 (summed until a term
+//!   is ≤ 2⁻⁵⁶ of the sum; successive terms shrink ≥ 16-fold for n ≤ 4, so
+//!   the remainder is below round-off) — the usual explicit step (t ~ 10⁻³)
+//!   then needs no transcendental call for the hardening at all; larger t:
+//!   exp(n ln ε). The slope n B εⁿ⁻¹ = n B εⁿ/ε (no second power). At
+//!   ε̄ᵖₙ = 0, ε = Δγ and εⁿ = exp(n ln Δγ) with ln Δγ = ln x_k + z known.
+//! * On the rate branch (Δγ > x_k) the unknown is z = ln(Δγ/x_k): the rate
+//!   factor 1 + C ln(ε̇*) = 1 + C z is free, and Δγ ← Δγ e^{dz} with e^{dz}
+//!   by its Taylor series while |dz| ≤ 1/64 (the converging steps), libm
+//!   `exp` for the first, large ones. With r_z = −Δγ S, S = 3μ + H
+//!   (dr/dz = Δγ dr/dΔγ), and, with the temperature held,
+//!   r_zz = −Δγ S − Δγ² dH/dΔγ, where
+//!   dH/dΔγ = (1 − T*ᵐ)[σ_h″(1 + C z) + 2σ_h′ C/Δγ − σ_h C/Δγ²]
+//!   (σ_h = A + Bεⁿ, σ_h″ = σ_h′(n − 1)/ε, no further transcendental), the
+//!   step is Halley's, dz = 2 r S/(2Δγ S² + r(S + Δγ dH/dΔγ)) (cubic
+//!   convergence), falling back to Newton's r/(Δγ S) when that denominator
+//!   is not positive or with heating. From the kink z = 0 this takes ~3
+//!   residuals where Newton in Δγ from the right end takes ~6: r is nearly
+//!   linear in z while the rate term dominates (σ_y C z).
 //! * The kink evaluation is reused: its value with rate factor 1 is the
 //!   first rate-branch iterate (z = 0) and, with the rate slope
 //!   C σ_y/x_k removed, the start of the rate-free branch.
@@ -65,8 +80,10 @@
 //! ε_e,a = ⅓ tr ε + a dev(ε)_a,   τ_a = K tr ε + 2μ a dev(ε)_a,
 //! τ_xx = c²τ₁ + s²τ₂,  τ_yy = s²τ₁ + c²τ₂,  τ_xy = cs(τ₁ − τ₂),  τ_zz = τ₃,
 //! P = τ F⁻ᵀ (2×2),  σ = τ/J,
-//! b_e,a = exp(2ε_e,a) (a = 1, 2),  b_e,3 = λ₁λ₂λ₃/(b_e,1 b_e,2)
-//!        (det b_e = det b_tr: the exponential map is isochoric),
+//! b_e,a = exp(2ε_e,a) = λ_a exp(−2(1 − a) dev(ε)_a)   (a = 1, 2; the
+//!        series of e^d, since 1 − a = 3μΔγ/q_tr is small in a step),
+//! b_e,3 = λ₁λ₂λ₃/(b_e,1 b_e,2)  (det b_e = det b_tr: the exponential map
+//!        is isochoric),
 //! C_p⁻¹ = F⁻¹ b_e F⁻ᵀ (in-plane block),  C⁻¹_p,zz = b_e,3.
 //! ```
 //! Tangent: Derivation (ii)–(v) of the 3D core for the four in-plane unit
@@ -130,6 +147,10 @@ struct Flow {
     /// ε̄ᵖₙⁿ (one exp/ln pair per update, set by the return map once the
     /// cheap elastic screen has failed; 0 at ε̄ᵖₙ = 0).
     en_n: f64,
+    /// T* and T*ᵐ at the step's start temperature when 0 < T* < 1 (else
+    /// 0): the base of the heating series in [`Flow::thermal`].
+    ts0: f64,
+    tm0: f64,
 }
 
 /// Largest argument for which [`exp_small`] and [`binomial_small`] sum
@@ -204,6 +225,13 @@ impl Flow {
         if ts > 0.0 && ts < 1.0 {
             let tm = if self.m == 1.0 {
                 ts
+            } else if let Some(g) = (self.ts0 > 0.0 && ts >= self.ts0)
+                .then(|| binomial_small((ts - self.ts0) / self.ts0, self.m))
+                .flatten()
+            {
+                // In-step heating: T*ᵐ = T*₀ᵐ (1 + (T* − T*₀)/T*₀)ᵐ, the
+                // series while the rise is ≤ T*₀/64.
+                self.tm0 * g
             } else {
                 (self.m * ts.ln()).exp()
             };
@@ -406,8 +434,14 @@ impl JohnsonCook {
             th0: 1.0,
             dth0: 0.0,
             en_n: 0.0,
+            ts0: 0.0,
+            tm0: 0.0,
         };
         (flow.th0, flow.dth0) = flow.thermal(temperature);
+        let ts0 = (temperature - flow.t_room) / flow.t_span;
+        if ts0 > 0.0 && ts0 < 1.0 {
+            (flow.ts0, flow.tm0) = (ts0, 1.0 - flow.th0);
+        }
         let (dgamma, sy, hh, sq, h_free) = self.return_map_fast(&mut flow, dt)?;
         let plastic = dgamma > 0.0;
         // 1 − a = 3μΔγ/q_tr, kept as such (b_e below needs it unrounded).
@@ -629,6 +663,15 @@ impl JohnsonCook {
     ) -> Result<ReturnMap, MaterialError> {
         let tol = 1e-14 * fl.q_tr;
         let mut lo = xk;
+        // Temperature held: σ_y(Δγ) ≥ σ_y(x_k) on the branch, so
+        // r(Δγ) ≤ r_k − 3μ(Δγ − x_k) and the root is ≤ x_k + r_k/3μ. Where
+        // 3μΔγ dominates (large Δγ) the z-step from the kink overshoots far
+        // beyond it; the iteration then starts at this bound instead.
+        let bound = fl.kappa == 0.0 && xk + ek.r / fl.mu3 < hi;
+        if bound {
+            hi = xk + ek.r / fl.mu3;
+        }
+        let mut first = true;
         let (mut x, mut z, mut ev, mut en) = (xk, 0.0, ek, en_k);
         for _ in 0..MAX_ITER {
             if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
@@ -665,13 +708,17 @@ impl JohnsonCook {
             };
             let mut zn = z + dz;
             let mut en_next = None;
-            if !(xn > lo && xn < hi) {
+            if first && bound && xn >= hi {
+                xn = hi;
+                zn = (xn / xk).ln();
+            } else if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
                 zn = (xn / xk).ln();
             } else if fl.eqps_n == 0.0 && (fl.n * dz).abs() <= SERIES_MAX {
                 // ε = Δγ: εⁿ = εⁿ_prev e^{n dz}.
                 en_next = Some(en * exp_small(fl.n * dz));
             }
+            first = false;
             x = xn;
             z = zn;
             // ln x = ln x_k + z (read only at ε̄ᵖₙ = 0, where ε = x).
