@@ -699,14 +699,22 @@ impl JohnsonCook {
             } else {
                 f64::NAN
             };
-            // Δγ = x e^{dz}: the series once the steps are small (the
-            // last, converging ones), libm for the first, large ones.
-            let mut xn = if dz.abs() <= SERIES_MAX {
-                x * exp_small(dz)
-            } else {
-                xk * (z + dz).exp()
-            };
-            let mut zn = z + dz;
+            // With heating (no Halley, no bound): where 3μ + H without
+            // the viscous slope dominates, r is nearly linear in Δγ, not in
+            // z, and Newton in z from far right of the root would crawl
+            // (~1 per step); there the step is Newton's in Δγ (the 3D
+            // core's) and z follows from one ln. Otherwise Δγ = x e^{dz}:
+            // the series once the steps are small (the last, converging
+            // ones), libm for the first, large ones.
+            let (mut xn, mut zn) =
+                if fl.kappa != 0.0 && slope > 0.0 && fl.mu3 + ev.h_free >= ev.h - ev.h_free {
+                    let xn = x + ev.r / slope;
+                    (xn, if xn > 0.0 { (xn / xk).ln() } else { f64::NAN })
+                } else if dz.abs() <= SERIES_MAX {
+                    (x * exp_small(dz), z + dz)
+                } else {
+                    (xk * (z + dz).exp(), z + dz)
+                };
             let mut en_next = None;
             if first && bound && xn >= hi {
                 xn = hi;
@@ -714,9 +722,9 @@ impl JohnsonCook {
             } else if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
                 zn = (xn / xk).ln();
-            } else if fl.eqps_n == 0.0 && (fl.n * dz).abs() <= SERIES_MAX {
+            } else if fl.eqps_n == 0.0 && (fl.n * (zn - z)).abs() <= SERIES_MAX {
                 // ε = Δγ: εⁿ = εⁿ_prev e^{n dz}.
-                en_next = Some(en * exp_small(fl.n * dz));
+                en_next = Some(en * exp_small(fl.n * (zn - z)));
             }
             first = false;
             x = xn;
