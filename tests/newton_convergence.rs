@@ -341,8 +341,10 @@ const CUTBACKS: usize = 6;
 
 /// Iterations of its nineteen converged sub-increments (λ = 0.5, 0.625,
 /// 0.6875, 0.71875, …, 1: the increment is not enlarged again after a
-/// cut-back).
-const SUB_ITERATIONS: [usize; 19] = [5, 6, 6, 6, 6, 6, 6, 6, 6, 6, 5, 6, 6, 6, 6, 6, 6, 6, 6];
+/// cut-back). Five of them fell from 6 to 5 with the plane-strain
+/// Johnson–Cook path, whose tangent keeps the rate-free and rate slopes
+/// apart (the 3D core's H − H_rate lost digits near first yield).
+const SUB_ITERATIONS: [usize; 19] = [5, 6, 6, 6, 6, 6, 6, 6, 5, 5, 5, 6, 6, 6, 6, 5, 6, 6, 5];
 
 /// The two linear-solver routes (Cholesky of K + αBᵀB with Uzawa, and LU
 /// of the saddle matrix) solve the same Newton iterations: same iteration

@@ -173,8 +173,14 @@ end = 1.0e-6
 /// regression. Elastic steps take 2 (one solve, then a residual at
 /// round-off: the JC update of an elastic step is exactly linear in its
 /// log strain only to O(ε²), hence not 1); the plastic steps 4–6 (re-pinned
-/// with the cut-cell quadrature; the stair-cased one took 3–8).
-const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 4, 4, 5, 4, 5, 5, 6, 6];
+/// with the cut-cell quadrature; the stair-cased one took 3–8). Re-pinned
+/// again with the plane-strain Johnson–Cook path (three steps +1): at the
+/// first iteration of a load step every point that yielded in the last one
+/// sits on the yield surface to round-off (F is unchanged), so whether its
+/// tangent is elastic or elasto-plastic is decided by the last bits; the
+/// fast path and the 3D core agree to 4e-13 in stress and tangent on this
+/// material (checked over 400 states), and both converge quadratically.
+const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 5, 4, 5, 5, 5, 5, 6, 6];
 
 #[test]
 fn spo_751_pressurised_cylinder_outer_displacement() {
