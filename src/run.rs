@@ -501,6 +501,7 @@ pub fn snapshot(
             set,
             q: cracks.q,
             particles: &model.particles,
+            points: None,
         });
     let rule = &model.rule;
     // F at integration point g, as the solver forms it.

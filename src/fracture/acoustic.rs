@@ -70,7 +70,11 @@ impl Stability {
 
 /// Q(θ) = N·A·N for N = (cos θ, sin θ): `q[i][k] = Σ_JL A[2i+J][2k+L] N_J N_L`.
 pub fn acoustic_tensor(a: &Tangent2, theta: f64) -> [[f64; 2]; 2] {
-    let n = [theta.cos(), theta.sin()];
+    acoustic_tensor_of(a, [theta.cos(), theta.sin()])
+}
+
+/// [`acoustic_tensor`] for the unit normal `n` itself.
+fn acoustic_tensor_of(a: &Tangent2, n: [f64; 2]) -> [[f64; 2]; 2] {
     let mut q = [[0.0; 2]; 2];
     for (i, qi) in q.iter_mut().enumerate() {
         for (k, qik) in qi.iter_mut().enumerate() {
@@ -88,8 +92,27 @@ pub fn acoustic_tensor(a: &Tangent2, theta: f64) -> [[f64; 2]; 2] {
 
 /// det Q(θ).
 pub fn det_q(a: &Tangent2, theta: f64) -> f64 {
-    let q = acoustic_tensor(a, theta);
+    det_q_of(a, [theta.cos(), theta.sin()])
+}
+
+/// det Q for the unit normal `n`.
+fn det_q_of(a: &Tangent2, n: [f64; 2]) -> f64 {
+    let q = acoustic_tensor_of(a, n);
     q[0][0] * q[1][1] - q[0][1] * q[1][0]
+}
+
+/// The grid normals (cos θ_k, sin θ_k), θ_k = k π / GRID, computed once
+/// (the same values the sweep computed at every check: the grid search
+/// is bit-identical, without 2 × 180 trigonometric calls per check).
+fn grid_normals() -> &'static [[f64; 2]; GRID] {
+    static NORMALS: std::sync::OnceLock<[[f64; 2]; GRID]> = std::sync::OnceLock::new();
+    NORMALS.get_or_init(|| {
+        let step = std::f64::consts::PI / GRID as f64;
+        std::array::from_fn(|k| {
+            let t = k as f64 * step;
+            [t.cos(), t.sin()]
+        })
+    })
 }
 
 /// Golden-section refinement of the grid minimum k (bracket
@@ -98,7 +121,7 @@ pub fn det_q(a: &Tangent2, theta: f64) -> f64 {
 fn refine(a: &Tangent2, k: usize) -> (f64, f64) {
     let pi = std::f64::consts::PI;
     let step = pi / GRID as f64;
-    let d_k = det_q(a, k as f64 * step);
+    let d_k = det_q_of(a, grid_normals()[k]);
     let (mut lo, mut hi) = ((k as f64 - 1.0) * step, (k as f64 + 1.0) * step);
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let mut x1 = hi - g * (hi - lo);
@@ -154,11 +177,9 @@ fn classify(a: &Tangent2, theta: f64, det_min: f64) -> Stability {
 /// Searches the normal that minimises det Q (grid, then golden section)
 /// and classifies the jump.
 pub fn check(a: &Tangent2) -> Stability {
-    let pi = std::f64::consts::PI;
-    let step = pi / GRID as f64;
     let (mut k_min, mut d_min) = (0usize, f64::INFINITY);
-    for k in 0..GRID {
-        let d = det_q(a, k as f64 * step);
+    for (k, &n) in grid_normals().iter().enumerate() {
+        let d = det_q_of(a, n);
         if d < d_min {
             d_min = d;
             k_min = k;
@@ -175,11 +196,9 @@ pub fn check(a: &Tangent2) -> Stability {
 /// largest) is returned: a band grows along its path, not across it. With
 /// no minimum at or below `limit`, the global minimum ([`check`]).
 pub fn check_towards(a: &Tangent2, limit: f64, reference: [f64; 2]) -> Stability {
-    let pi = std::f64::consts::PI;
-    let step = pi / GRID as f64;
     let mut d = [0.0; GRID];
-    for (k, dk) in d.iter_mut().enumerate() {
-        *dk = det_q(a, k as f64 * step);
+    for (dk, &n) in d.iter_mut().zip(grid_normals()) {
+        *dk = det_q_of(a, n);
     }
     let mut best: Option<(f64, f64, f64)> = None;
     for k in 0..GRID {

@@ -201,12 +201,19 @@ pub struct Enrichment<'a> {
     pub q: &'a [[f64; 2]],
     /// Particle positions X_J.
     pub particles: &'a [[f64; 2]],
+    /// The integration points whose rows hold a cracked particle (None:
+    /// every row is searched): [`Enrichment::add_to`] skips the others,
+    /// which it would leave unchanged anyway.
+    pub points: Option<&'a [bool]>,
 }
 
 impl Enrichment<'_> {
     /// Adds Σ_J S_J(X_g) q_J ⊗ ∇N_J(X_g) over the cracked particles of row g.
     #[inline]
     pub fn add_to(&self, shapes: &ShapeTable, g: usize, xg: [f64; 2], f: &mut Tensor2) {
+        if self.points.is_some_and(|p| !p[g]) {
+            return;
+        }
         for e in shapes.range(g) {
             let j = shapes.index[e] as usize;
             let c = self.set.crack_of[j];

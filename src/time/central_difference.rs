@@ -273,6 +273,11 @@ pub struct Explicit {
     rebuild: (Vec<usize>, crate::discretization::mls::ShapeRow),
     /// What the shape-row rebuilds after crack growth did, summed.
     pub rebuilt: crate::discretization::mls::Rebuilt,
+    /// The integration points whose rows hold a cracked particle (the only
+    /// ones the enrichment changes), and how many cracked particles the
+    /// mask covers; extended as particles crack, rebuilt when empty (after
+    /// a restore).
+    enriched_points: (Vec<bool>, usize),
     /// The impactor's state (None without an impactor).
     pub impactor: Option<crate::physics::impactor::ImpactorState>,
     energy_tolerance: f64,
@@ -461,6 +466,7 @@ impl Explicit {
             site_used,
             rebuild: (Vec::new(), Vec::new()),
             rebuilt: Default::default(),
+            enriched_points: (Vec::new(), 0),
             impactor,
             dt,
             time: 0.0,
@@ -510,10 +516,26 @@ impl Explicit {
     /// f_int(uⁿ) and f_ext(tⁿ).
     fn forces(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
+        if let Some(set) = &m.cracks {
+            let (mask, covered) = &mut self.enriched_points;
+            if mask.len() != m.rule.len() || *covered > set.len() {
+                mask.clear();
+                mask.resize(m.rule.len(), false);
+                *covered = 0;
+            }
+            let tr = &m.transpose;
+            for &j in &set.particles[*covered..] {
+                for &g in &tr.point[tr.start[j]..tr.start[j + 1]] {
+                    mask[g as usize] = true;
+                }
+            }
+            *covered = set.len();
+        }
         let enrichment = m.cracks.as_ref().map(|set| Enrichment {
             set,
             q: &self.crack_state.q,
             particles: &m.particles,
+            points: Some(&self.enriched_points.0),
         });
         internal_force(
             &m.rule,

@@ -340,10 +340,26 @@ impl Explicit {
         };
         let vis = crate::fracture::CrackVisibility::new(body, set, &m.particles);
         let (rows, buf) = &mut self.rebuild;
+        // The points within reach of the obstacle, found through the
+        // particle grid and the transpose table (not a scan over every
+        // point): such a point's row holds a particle within ρ√2 of it,
+        // hence within reach + ρ√2 of the obstacle; the points of those
+        // particles' supports, filtered, sorted and deduplicated, are the
+        // same list in the same order as the scan's.
         rows.clear();
-        rows.extend((0..m.rule.points.len()).filter(|&g| {
+        particles_near(m, obstacle, 2.0 * reach, |i| {
+            let t = &m.transpose;
+            rows.extend(
+                t.point[t.start[i]..t.start[i + 1]]
+                    .iter()
+                    .map(|&g| g as usize),
+            );
+        });
+        rows.retain(|&g| {
             crate::fracture::cracks::distance_to_segment(m.rule.points[g], obstacle) <= reach
-        }));
+        });
+        rows.sort_unstable();
+        rows.dedup();
         let a = crate::discretization::mls::rebuild_rows(
             &mut m.rule.shapes,
             rows,
@@ -364,6 +380,7 @@ impl Explicit {
             set,
             q: &self.crack_state.q,
             particles: &m.particles,
+            points: None,
         };
         let mut raised = 0;
         for &g in rows.iter() {
@@ -391,9 +408,8 @@ impl Explicit {
         }
         m.transpose.refresh(&m.rule, rows);
         rows.clear();
-        rows.extend((0..m.particles.len()).filter(|&i| {
-            crate::fracture::cracks::distance_to_segment(m.particles[i], obstacle) <= reach
-        }));
+        particles_near(m, obstacle, reach, |i| rows.push(i));
+        rows.sort_unstable();
         let b = crate::discretization::mls::rebuild_rows(
             &mut m.nodal,
             rows,
@@ -409,6 +425,23 @@ impl Explicit {
         r.rows += a.rows + b.rows;
         r.dropped += a.dropped + b.dropped + raised;
     }
+}
+
+/// Calls `f` once for every particle within `radius` of the segment
+/// `seg`, through the particle grid (cells of the support radius).
+fn particles_near(
+    m: &crate::model::Model,
+    seg: &[[f64; 2]; 2],
+    radius: f64,
+    mut f: impl FnMut(usize),
+) {
+    let mid = [0.5 * (seg[0][0] + seg[1][0]), 0.5 * (seg[0][1] + seg[1][1])];
+    let half = 0.5 * (seg[1][0] - seg[0][0]).hypot(seg[1][1] - seg[0][1]);
+    m.grid.for_each_candidate(mid, half + radius, |i| {
+        if crate::fracture::cracks::distance_to_segment(m.particles[i], seg) <= radius {
+            f(i);
+        }
+    });
 }
 
 /// Relative rise of a rebuilt point's stored energy density beyond which
