@@ -186,14 +186,25 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
         Err(e) => {
             let start = e.span().map(|s| s.start).unwrap_or(0);
             let (line, column) = line_column(text, start);
-            let msg = e.message().trim().replace('\n', "; ");
+            let mut msg = e.message().trim().replace('\n', "; ");
+            // An integer beyond 64 bits: say so in words (the parser's own
+            // message names an internal type).
+            if let Some(v) = msg
+                .strip_prefix("invalid type: integer `")
+                .and_then(|r| r.split('`').next())
+            {
+                msg = format!(
+                    "integer {v} is out of range (integers are 64-bit: at most {})",
+                    i64::MAX
+                );
+            }
+            let place = match key_at(text, line) {
+                Some(key) => format!("line {line}, column {column}: {key}"),
+                None => format!("line {line}, column {column}"),
+            };
             return Err(ProblemError::new(
                 file,
-                vec![Diagnostic::new(
-                    format!("line {line}, column {column}"),
-                    msg,
-                    None,
-                )],
+                vec![Diagnostic::new(place, msg, None)],
             ));
         }
     };
@@ -346,6 +357,43 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
 }
 
 /// 1-based line and column (in characters) of byte offset `at` of `text`.
+/// The dotted key assigned on line `line` (1-based) of a TOML text, from
+/// the table headers above it (`[a.b]`, and `[[a]]` counted as `a[i]`) and
+/// the left-hand side of its `=`; None when the line assigns nothing.
+fn key_at(text: &str, line: usize) -> Option<String> {
+    let mut prefix = String::new();
+    let mut arrays: std::collections::HashMap<String, usize> = Default::default();
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if i + 1 == line {
+            let (lhs, _) = t.split_once('=')?;
+            let lhs = lhs.trim().trim_matches('"');
+            if lhs.is_empty() || lhs.starts_with('#') {
+                return None;
+            }
+            return Some(if prefix.is_empty() {
+                lhs.to_string()
+            } else {
+                format!("{prefix}.{lhs}")
+            });
+        }
+        if let Some(name) = t.strip_prefix("[[").and_then(|r| r.split("]]").next()) {
+            let name = name.trim().to_string();
+            let n = arrays.entry(name.clone()).or_insert(0);
+            prefix = format!("{name}[{n}]");
+            *n += 1;
+        } else if let Some(name) = t
+            .strip_prefix('[')
+            .and_then(|r| r.split(']').next())
+            .filter(|n| !n.contains(',') && !n.contains('"'))
+        {
+            // A table header (not a line of a multi-line array).
+            prefix = name.trim().to_string();
+        }
+    }
+    None
+}
+
 fn line_column(text: &str, at: usize) -> (usize, usize) {
     let mut at = at.min(text.len());
     while !text.is_char_boundary(at) {
@@ -1400,6 +1448,18 @@ end = 90.0e-6
     fn quoted_keys_in_paths() {
         let d = one(&GOOD.replace("spacing = 1.0e-3", "spacing = 1.0e-3\n\"a b\" = 1"));
         assert_eq!(d.key, "particles.\"a b\"");
+    }
+
+    #[test]
+    fn key_at_names_the_assigned_key() {
+        let text = "a = 1\n[particles]\nseed = 9\n[[boundary]]\nkind = 1\n[[boundary]]\nsegment = [\n  [0.0, 1.0],\n]\nkind = 2\n";
+        assert_eq!(key_at(text, 1).as_deref(), Some("a"));
+        assert_eq!(key_at(text, 3).as_deref(), Some("particles.seed"));
+        assert_eq!(key_at(text, 5).as_deref(), Some("boundary[0].kind"));
+        // A line of a multi-line array is not a table header.
+        assert_eq!(key_at(text, 10).as_deref(), Some("boundary[1].kind"));
+        assert_eq!(key_at(text, 2), None);
+        assert_eq!(key_at(text, 99), None);
     }
 
     #[test]
