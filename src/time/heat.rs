@@ -16,7 +16,7 @@
 //!   d/dt 1ᵀ C T = 1ᵀ Q = Σ_g w_g β Δwᵖ_g / (k Δt), and Runge–Kutta methods
 //!   preserve linear invariants.
 //!
-//! In both modes the heat content is ∫ ρ₀ c_p (T − T₀) dV, evaluated with the
+//! In both modes the heat content is ∫ ρ₀ c_p (T − T_init) dV (T_init the initial field), evaluated with the
 //! same rule as the plastic work, so the balance against β Wᵖ is a check of
 //! the implementation, not of the discretisation.
 
@@ -200,7 +200,7 @@ impl Thermal {
         }
     }
 
-    /// Heat content ∫ ρ₀ c_p (T − T₀) dV [J per unit thickness] (diffusive:
+    /// Heat content ∫ ρ₀ c_p (T − T_init) dV, T_init the initial field [J per unit thickness] (diffusive:
     /// 1ᵀ C (T − T_init), plus the heating not yet advanced).
     pub fn heat_content(&self, rule: &IntegrationRule) -> f64 {
         match self {
