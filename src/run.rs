@@ -4,12 +4,18 @@
 //! ```text
 //! DIR/particles_000000.vtu …   one snapshot per output time (vertex cells)
 //! DIR/particles.pvd            ParaView collection, rewritten after each snapshot
+//! DIR/cracks_000000.vtu …      fracture scenes: the crack segments of each snapshot (line cells)
+//! DIR/cracks.pvd               their collection, at the particle series' times
 //! DIR/energies.csv             time series of energies (".partial" while running)
 //! DIR/summary.json             scene info, status, wall time (written last)
+//! DIR/.cpm.lock                held (exclusive advisory lock) for the whole run
 //! ```
-//! On a numerical failure the last good state is written as a final snapshot,
-//! the summary says `"status": "failed"` with the cause, and the error is
-//! returned (main turns it into a nonzero exit).
+//! Before anything is written, [`scene::preflight`] checks the particles,
+//! the boundary selection and the memory estimate. On a numerical failure
+//! the last good state is the last snapshot of the series, the summary
+//! says `"status": "failed"` with the cause, and the error is returned
+//! (main turns it into a nonzero exit). A restart verifies the folder
+//! against its checkpoint before it continues it.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
