@@ -20,7 +20,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::material::{PointInput, PointOutput};
+use crate::material::{PointInput, PointOutput, Tensor2};
 use crate::model::Model;
 use crate::output::{self, Compression, CsvSeries, Field, PvdSeries};
 use crate::physics::momentum::deformation_gradient;
@@ -268,7 +268,7 @@ fn verify_folder(out: &Path, d: &DriverState, cracks: bool) -> Result<(), RunErr
     for (_, file) in &d.entries {
         let mut names = vec![file.clone()];
         if cracks {
-            names.push(file.replacen("particles_", "cracks_", 1));
+            names.push(crack_name(file));
         }
         for name in names {
             if !out.join(&name).is_file() {
@@ -520,46 +520,42 @@ pub fn snapshot(
     };
     // The point stresses [σxx, σxy, σyx, σyy, σzz]: the solver's, or (none
     // yet) the material at F_g when it has no history.
-    let stress_at: Option<Vec<[f64; 5]>> = if points.len() == rule.len() {
-        Some(
-            points
-                .iter()
-                .map(|o| {
-                    [
-                        o.cauchy[0],
-                        o.cauchy[1],
-                        o.cauchy[2],
-                        o.cauchy[3],
-                        o.sigma_zz,
-                    ]
-                })
-                .collect(),
-        )
-    } else if model.material.history_len() == 0 {
-        (0..rule.len())
-            .map(|g| {
-                let input = PointInput {
-                    f: point_f(g),
-                    dt: 0.0,
-                    temperature: None,
-                };
-                model.material.update(&input, &[], &mut []).ok().map(|o| {
-                    [
-                        o.cauchy[0],
-                        o.cauchy[1],
-                        o.cauchy[2],
-                        o.cauchy[3],
-                        o.sigma_zz,
-                    ]
-                })
-            })
-            .collect()
-    } else {
-        None
+    // The material without history at F: [σxx, σxy, σyx, σyy, σzz].
+    let elastic_at = |f: Tensor2| {
+        let input = PointInput {
+            f,
+            dt: 0.0,
+            temperature: None,
+        };
+        model
+            .material
+            .update(&input, &[], &mut [])
+            .ok()
+            .map(|o| cauchy5(&o))
     };
-    let strain_at: Vec<[f64; 4]> = (0..rule.len())
-        .map(|g| crate::material::elastic::green_lagrange(&point_f(g)))
-        .collect();
+    // The point values, computed on first use (a scene without cracks and
+    // without history writes the particle values alone): the solver's
+    // stresses, or (none yet) the material at F_g when it has no history.
+    let stress_at = std::cell::OnceCell::new();
+    let stress_at = || {
+        stress_at.get_or_init(|| -> Option<Vec<[f64; 5]>> {
+            if points.len() == rule.len() {
+                Some(points.iter().map(cauchy5).collect())
+            } else if model.material.history_len() == 0 {
+                (0..rule.len()).map(|g| elastic_at(point_f(g))).collect()
+            } else {
+                None
+            }
+        })
+    };
+    let strain_at = std::cell::OnceCell::new();
+    let strain_at = || {
+        strain_at.get_or_init(|| -> Vec<[f64; 4]> {
+            (0..rule.len())
+                .map(|g| crate::material::elastic::green_lagrange(&point_f(g)))
+                .collect()
+        })
+    };
     for j in 0..n {
         let mut uj = model.nodal.interpolate(j, u);
         let mut vj = model.nodal.interpolate(j, v);
@@ -583,34 +579,22 @@ pub fn snapshot(
                 .any(|e| en.set.crack_of[model.nodal.index[e] as usize] != u32::MAX)
         });
         let (c, e) = if model.nodal_integration {
-            (stress_at.as_ref().map(|st| st[j]), Some(strain_at[j]))
+            (stress_at().as_ref().map(|st| st[j]), Some(strain_at()[j]))
         } else if !near_crack && model.material.history_len() == 0 {
             // A smooth field and a material without history: the
             // material's response to F(X_K) itself (no smoothing of peaks).
             let f = deformation_gradient(&model.nodal, j, u);
-            let input = PointInput {
-                f,
-                dt: 0.0,
-                temperature: None,
-            };
             (
-                model.material.update(&input, &[], &mut []).ok().map(|o| {
-                    [
-                        o.cauchy[0],
-                        o.cauchy[1],
-                        o.cauchy[2],
-                        o.cauchy[3],
-                        o.sigma_zz,
-                    ]
-                }),
+                elastic_at(f),
                 Some(crate::material::elastic::green_lagrange(&f)),
             )
         } else {
+            let strain = strain_at();
             (
-                stress_at
+                stress_at()
                     .as_ref()
                     .and_then(|st| model.transpose.lumped_average(rule, j, |g| st[g])),
-                model.transpose.lumped_average(rule, j, |g| strain_at[g]),
+                model.transpose.lumped_average(rule, j, |g| strain[g]),
             )
         };
         if let Some(c) = c {
@@ -623,6 +607,17 @@ pub fn snapshot(
         }
     }
     s
+}
+
+/// [σxx, σxy, σyx, σyy, σzz] of a point output.
+fn cauchy5(o: &PointOutput) -> [f64; 5] {
+    [
+        o.cauchy[0],
+        o.cauchy[1],
+        o.cauchy[2],
+        o.cauchy[3],
+        o.sigma_zz,
+    ]
 }
 
 fn compression(c: CompressionKind) -> Compression {
@@ -789,11 +784,16 @@ fn crack_dofs(s: &Explicit) -> CrackDofs<'_> {
     }
 }
 
+/// `particles_NNNNNN.vtu` → `cracks_NNNNNN.vtu`: a snapshot's crack file.
+fn crack_name(particle_file: &str) -> String {
+    particle_file.replacen("particles_", "cracks_", 1)
+}
+
 /// `DIR/particles_NNNNNN.vtu` → `DIR/cracks_NNNNNN.vtu`.
 fn crack_file(particle_file: &Path) -> PathBuf {
     let name = particle_file
         .file_name()
-        .map(|n| n.to_string_lossy().replacen("particles_", "cracks_", 1))
+        .map(|n| crack_name(&n.to_string_lossy()))
         .unwrap_or_default();
     particle_file.with_file_name(name)
 }
@@ -810,7 +810,7 @@ fn write_crack_pvd(series: &PvdSeries) -> Result<(), output::OutputError> {
     let entries = series
         .entries()
         .iter()
-        .map(|(t, f)| (*t, f.replacen("particles_", "cracks_", 1)))
+        .map(|(t, f)| (*t, crack_name(f)))
         .collect();
     let cracks = PvdSeries::from_entries(&dir, "cracks", entries);
     output::atomic_write(&cracks.pvd_path(), cracks.to_xml().as_bytes())
@@ -1496,7 +1496,7 @@ pub fn run_prepared(
                 series.rewrite()?;
                 for f in &late {
                     let _ = std::fs::remove_file(out.join(f));
-                    let _ = std::fs::remove_file(out.join(f.replacen("particles_", "cracks_", 1)));
+                    let _ = std::fs::remove_file(out.join(crack_name(f)));
                 }
                 if solver.model.cracks.is_some() {
                     write_crack_pvd(&series)?;

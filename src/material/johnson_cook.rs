@@ -138,6 +138,28 @@ pub const EQPS_FLOOR: f64 = 1e-30;
 /// Return-map Newton: maximum iterations (bisection-guarded; typically 4–8).
 const MAX_ITER: usize = 100;
 
+/// The inputs every update checks before it computes: det F = J > 0 and
+/// finite, Δt ≥ 0 and finite, a finite temperature (shared by the 3D core
+/// and the plane-strain path).
+pub(crate) fn check_step(j: f64, dt: f64, temperature: f64) -> Result<(), MaterialError> {
+    if j.is_nan() || j <= 0.0 || !j.is_finite() {
+        return Err(MaterialError::Inverted { det_f: j });
+    }
+    if dt.is_nan() || dt < 0.0 || dt.is_infinite() {
+        return Err(MaterialError::InvalidInput {
+            what: "dt",
+            value: dt,
+        });
+    }
+    if !temperature.is_finite() {
+        return Err(MaterialError::InvalidInput {
+            what: "temperature",
+            value: temperature,
+        });
+    }
+    Ok(())
+}
+
 /// Johnson–Cook flow-stress parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JohnsonCookFlow {
@@ -544,21 +566,7 @@ impl JohnsonCook {
         rate_free: bool,
     ) -> Result<Update3, MaterialError> {
         let j = det(f);
-        if j.is_nan() || j <= 0.0 || !j.is_finite() {
-            return Err(MaterialError::Inverted { det_f: j });
-        }
-        if dt.is_nan() || dt < 0.0 || dt.is_infinite() {
-            return Err(MaterialError::InvalidInput {
-                what: "dt",
-                value: dt,
-            });
-        }
-        if !temperature.is_finite() {
-            return Err(MaterialError::InvalidInput {
-                what: "temperature",
-                value: temperature,
-            });
-        }
+        check_step(j, dt, temperature)?;
         let (lam_e, mu) = (self.lambda, self.mu);
         let k = self.bulk();
         let fit = inv_transpose(f, j);

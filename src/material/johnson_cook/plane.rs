@@ -364,21 +364,7 @@ impl JohnsonCook {
         let dt = input.dt;
         let temperature = input.temperature.unwrap_or(self.flow.t_room);
         let j = f[0] * f[3] - f[1] * f[2];
-        if j.is_nan() || j <= 0.0 || !j.is_finite() {
-            return Err(MaterialError::Inverted { det_f: j });
-        }
-        if dt.is_nan() || dt < 0.0 || dt.is_infinite() {
-            return Err(MaterialError::InvalidInput {
-                what: "dt",
-                value: dt,
-            });
-        }
-        if !temperature.is_finite() {
-            return Err(MaterialError::InvalidInput {
-                what: "temperature",
-                value: temperature,
-            });
-        }
+        super::check_step(j, dt, temperature)?;
         let h = history_old;
         let (cxx, cyy, cxy, czz, eqps_n) = (h[0], h[1], h[2], h[3], h[4]);
         let mu = self.mu;
