@@ -77,7 +77,7 @@ fn modes() {
         let w = Instant::now();
         let s = run_to_end(&p);
         let wall = w.elapsed().as_secs_f64();
-        let (n, steps) = (s.model.n(), s.step);
+        let (n, steps) = (s.model.n(), s.state.step);
         let base = *off_wall.get_or_insert(wall);
         let label = if mode == "diffusive" {
             format!("diffusive, coupling_steps = {k}")

@@ -192,9 +192,6 @@ fn restart_unsupported(model: &Model) -> Option<&'static str> {
     {
         return Some("--restart is not supported with heat.mode = \"diffusive\" yet (the ARKODE state is not checkpointed)");
     }
-    if model.growth.is_some() || model.impactor.is_some() {
-        return Some("--restart is not supported with fracture.growth or an [impactor] yet (the grown cracks and the impactor state are not checkpointed)");
-    }
     None
 }
 
@@ -335,12 +332,12 @@ fn fracture_summary(s: &Explicit) -> Option<serde_json::Value> {
     let mut v = serde_json::json!({
         "cracked_particles": m.cracks.as_ref().map_or(0, |c| c.len()),
         "stability_every": m.stability_every,
-        "unstable_points": s.unstable_points,
-        "first_unstable_time": s.first_unstable,
+        "unstable_points": s.state.unstable_points,
+        "first_unstable_time": s.state.first_unstable,
         // null when no stability check ran (not the empty minimum).
-        "min_stability": (m.stability_every > 0 && !s.stability.is_empty())
-            .then(|| s.stability.iter().cloned().fold(f64::INFINITY, f64::min)),
-        "crack_face_work": s.energies.cohesive,
+        "min_stability": (m.stability_every > 0 && !s.state.stability.is_empty())
+            .then(|| s.state.stability.iter().cloned().fold(f64::INFINITY, f64::min)),
+        "crack_face_work": s.state.energies.cohesive,
     });
     if let Some(g) = &m.growth {
         // The crack angle is the chord from the notch tip to the tip when the
@@ -349,7 +346,7 @@ fn fracture_summary(s: &Explicit) -> Option<serde_json::Value> {
         // different spacings compare).
         let reach = ANGLE_REACH;
         let cracks: Vec<serde_json::Value> = s
-            .grown
+            .state.grown
             .iter()
             .enumerate()
             .map(|(k, c)| {
@@ -373,8 +370,15 @@ fn fracture_summary(s: &Explicit) -> Option<serde_json::Value> {
             .collect();
         // Scalars for studies (0 without a crack): the longest crack and
         // the largest tip speed of any crack.
-        v["longest_crack"] = s.grown.iter().map(|c| c.length).fold(0.0, f64::max).into();
+        v["longest_crack"] = s
+            .state
+            .grown
+            .iter()
+            .map(|c| c.length)
+            .fold(0.0, f64::max)
+            .into();
         v["max_crack_speed"] = s
+            .state
             .grown
             .iter()
             .map(|c| c.max_speed)
@@ -382,8 +386,8 @@ fn fracture_summary(s: &Explicit) -> Option<serde_json::Value> {
             .into();
         v["speed_window"] = g.speed_window.into();
         v["visibility_cut"] = g.cut.into();
-        v["shape_rows_rebuilt"] = s.rebuilt.rows.into();
-        v["integration_points_dropped"] = s.rebuilt.dropped.into();
+        v["shape_rows_rebuilt"] = s.state.rebuilt.rows.into();
+        v["integration_points_dropped"] = s.state.rebuilt.dropped.into();
         v["cracks"] = cracks.into();
     }
     Some(v)
@@ -409,9 +413,9 @@ fn heat_row(s: &Explicit) -> [f64; 6] {
         t.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b))
     });
     [
-        s.time,
-        s.plastic_work,
-        beta * s.plastic_work,
+        s.state.time,
+        s.state.plastic_work,
+        beta * s.state.plastic_work,
         s.thermal.heat_content(&m.rule),
         tmax,
         s.thermal.stats().map_or(0.0, |st| st.steps as f64),
@@ -794,8 +798,8 @@ fn write_snapshot(
 /// The solver's enriched unknowns at tⁿ (q and q̇ⁿ).
 fn crack_dofs(s: &Explicit) -> CrackDofs<'_> {
     CrackDofs {
-        q: &s.crack_state.q,
-        qdot: &s.crack_state.v_now,
+        q: &s.state.crack_state.q,
+        qdot: &s.state.crack_state.v_now,
     }
 }
 
@@ -925,7 +929,7 @@ fn write_cracks_csv(out: &Path, s: &Explicit) -> Result<(), output::OutputError>
     };
     let mut text = CRACK_COLUMNS.join(",");
     text.push('\n');
-    for (k, c) in s.grown.iter().enumerate() {
+    for (k, c) in s.state.grown.iter().enumerate() {
         for h in &c.history {
             text.push_str(&format!(
                 "{:.9e},{},{:.9e},{:.9e},{:.9e},{:.9e}\n",
@@ -939,7 +943,7 @@ fn write_cracks_csv(out: &Path, s: &Explicit) -> Result<(), output::OutputError>
         }
     }
     output::atomic_write(&out.join("cracks.csv"), text.as_bytes())?;
-    if s.grown.is_empty() {
+    if s.state.grown.is_empty() {
         return Ok(());
     }
     // crack_speed.svg/.png: every crack's tip speed against time, with the
@@ -950,6 +954,7 @@ fn write_cracks_csv(out: &Path, s: &Explicit) -> Result<(), output::OutputError>
     let nu = lambda / (2.0 * (lambda + mu));
     let c_r = (mu / m.material.density()).sqrt() * (0.862 + 1.14 * nu) / (1.0 + nu);
     let series: Vec<output::chart::Series> = s
+        .state
         .grown
         .iter()
         .enumerate()
@@ -975,7 +980,7 @@ fn write_cracks_csv(out: &Path, s: &Explicit) -> Result<(), output::OutputError>
             label: format!("Rayleigh speed c_R = {c_r:.0} m/s (Viktorov)"),
             value: c_r,
         }],
-        x_span: Some((0.0, s.time * 1e6)),
+        x_span: Some((0.0, s.state.time * 1e6)),
         x_names: Vec::new(),
     };
     chart.write(&out.join("crack_speed"))
@@ -991,6 +996,7 @@ fn interrupted() -> bool {
 }
 
 /// The driver's own state that a checkpoint must carry besides the solver's.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct DriverState {
     next_out: f64,
     next_checkpoint_time: f64,
@@ -1004,38 +1010,48 @@ struct DriverState {
     csv_hash: u64,
     heat_hash: u64,
     entries: Vec<(f64, String)>,
-    quasi_static: Option<serde_json::Value>,
+    /// The quasi-static phase's summary (JSON text: the checkpoint's binary
+    /// format has no self-describing values).
+    quasi_static: Option<String>,
 }
 
+/// A checkpoint's payload: one serde value.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Checkpoint {
+    /// The explicit solver's run state.
+    state: crate::time::State,
+    /// What crack growth changed in the model.
+    model: crate::time::ModelState,
+    /// The heat stage's state: the adiabatic temperatures.
+    heat: Option<Vec<f64>>,
+    /// The driver's output state.
+    driver: DriverState,
+}
+
+/// Serialises the run (solver, model changes, heat, driver) into
+/// checkpoint `step` of `out`.
 fn save_checkpoint(
     out: &Path,
     hash: u64,
     solver: &Explicit,
     d: &DriverState,
 ) -> Result<PathBuf, RunError> {
-    let mut w = crate::checkpoint::Writer::default();
-    solver.save(&mut w);
-    w.f64(d.next_out);
-    w.f64(d.next_checkpoint_time);
-    w.f64(d.max_balance);
-    w.u64(d.csv_rows as u64);
-    w.u64(d.csv_len);
-    w.u64(d.heat_rows as u64);
-    w.u64(d.heat_len);
-    w.u64(d.csv_hash);
-    w.u64(d.heat_hash);
-    w.u64(d.entries.len() as u64);
-    for (t, f) in &d.entries {
-        w.f64(*t);
-        w.str(f);
+    #[derive(serde::Serialize)]
+    struct View<'a> {
+        state: &'a crate::time::State,
+        model: crate::time::ModelState,
+        heat: Option<Vec<f64>>,
+        driver: &'a DriverState,
     }
-    w.str(
-        &d.quasi_static
-            .as_ref()
-            .map(|v| v.to_string())
-            .unwrap_or_default(),
-    );
-    crate::checkpoint::write(out, solver.step, hash, &w.buf).map_err(RunError::Checkpoint)
+    let view = View {
+        state: &solver.state,
+        model: solver.model_state(),
+        heat: solver.heat_state(),
+        driver: d,
+    };
+    let dir = crate::checkpoint::dir(out);
+    let payload = crate::checkpoint::encode(&view, &dir).map_err(RunError::Checkpoint)?;
+    crate::checkpoint::write(out, solver.state.step, hash, &payload).map_err(RunError::Checkpoint)
 }
 
 /// Restores the newest checkpoint of `out` that verifies; older ones are
@@ -1058,36 +1074,14 @@ fn load_checkpoint(
     for path in list.iter().rev() {
         let attempt = (|| -> Result<DriverState, crate::checkpoint::CheckpointError> {
             let payload = crate::checkpoint::read(path, hash)?;
-            let mut r = crate::checkpoint::reader(&payload, path);
-            solver.restore(&mut r)?;
-            let next_out = r.f64()?;
-            let next_checkpoint_time = r.f64()?;
-            let max_balance = r.f64()?;
-            let csv_rows = r.u64()? as usize;
-            let csv_len = r.u64()?;
-            let heat_rows = r.u64()? as usize;
-            let heat_len = r.u64()?;
-            let csv_hash = r.u64()?;
-            let heat_hash = r.u64()?;
-            let n = r.u64()? as usize;
-            let mut entries = Vec::new();
-            for _ in 0..n.min(1 << 24) {
-                entries.push((r.f64()?, r.str()?));
-            }
-            let qs = r.str()?;
-            Ok(DriverState {
-                next_out,
-                next_checkpoint_time,
-                max_balance,
-                csv_rows,
-                csv_len,
-                heat_rows,
-                heat_len,
-                csv_hash,
-                heat_hash,
-                entries,
-                quasi_static: serde_json::from_str(&qs).ok(),
-            })
+            let c: Checkpoint = crate::checkpoint::decode(&payload, path)?;
+            solver.restore(c.state, c.model, c.heat).map_err(|reason| {
+                crate::checkpoint::CheckpointError::Invalid {
+                    path: path.clone(),
+                    reason,
+                }
+            })?;
+            Ok(c.driver)
         })();
         match attempt {
             Ok(d) => return Ok((d, path.clone())),
@@ -1207,8 +1201,8 @@ pub fn run_prepared(
             eprintln!(
                 "cpm: resuming from {} (step {}, t = {:.4e} s)",
                 path.display(),
-                solver.step,
-                solver.time
+                solver.state.step,
+                solver.state.time
             );
         }
         let series = PvdSeries::from_entries(&out, "particles", d.entries.clone());
@@ -1233,14 +1227,14 @@ pub fn run_prepared(
                 &solver.model,
                 &mut series,
                 0.0,
-                &solver.u,
-                &solver.v,
-                &solver.points.out,
+                &solver.state.u,
+                &solver.state.v,
+                &solver.state.points.out,
                 &extras(
                     &solver.model,
                     Some(&solver.thermal),
                     solver.history(),
-                    &solver.stability,
+                    &solver.state.stability,
                 ),
                 crack_dofs(&solver),
             )?;
@@ -1264,13 +1258,13 @@ pub fn run_prepared(
             csv_hash: 0,
             heat_hash: 0,
             entries: Vec::new(),
-            quasi_static,
+            quasi_static: quasi_static.map(|v| v.to_string()),
         };
         (solver, series, csv, d)
     };
     let setup_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    let start_step = solver.step;
+    let start_step = solver.state.step;
     let bar = if opts.progress {
         Some(progress_bar(info.steps))
     } else {
@@ -1295,9 +1289,9 @@ pub fn run_prepared(
     // (its last step is cut to land on it).
     let finished = |s: &Explicit| {
         if s.is_adaptive() && explicit_steps > 0 {
-            s.time >= p.time.end * (1.0 - 1e-12)
+            s.state.time >= p.time.end * (1.0 - 1e-12)
         } else {
-            s.step >= explicit_steps
+            s.state.step >= explicit_steps
         }
     };
     let mut heat_csv = match (&solver.model.heat, opts.restart) {
@@ -1315,11 +1309,11 @@ pub fn run_prepared(
             failure = Some(e);
             break;
         }
-        let e = solver.energies;
-        if solver.step > 1 && solver.energy_scale() > 0.0 {
+        let e = solver.state.energies;
+        if solver.state.step > 1 && solver.energy_scale() > 0.0 {
             d.max_balance = d.max_balance.max(e.balance() / solver.energy_scale());
         }
-        if solver.step % p.output.history_every == 0 && solver.step > 1 {
+        if solver.state.step % p.output.history_every == 0 && solver.state.step > 1 {
             csv.row(&[
                 e.time,
                 e.kinetic,
@@ -1330,11 +1324,11 @@ pub fn run_prepared(
             ])?;
         }
         if let Some(h) = heat_csv.as_mut() {
-            if solver.step % p.output.history_every == 0 {
+            if solver.state.step % p.output.history_every == 0 {
                 h.row(&heat_row(&solver))?;
             }
         }
-        if solver.time >= d.next_out - 0.5 * solver.dt && !finished(&solver) {
+        if solver.state.time >= d.next_out - 0.5 * solver.state.dt && !finished(&solver) {
             if let Err(e) = solver.sync_heat() {
                 failure = Some(e);
                 break;
@@ -1343,23 +1337,23 @@ pub fn run_prepared(
                 p,
                 &solver.model,
                 &mut series,
-                solver.time,
-                &solver.u,
-                &solver.v,
-                &solver.points.out,
+                solver.state.time,
+                &solver.state.u,
+                &solver.state.v,
+                &solver.state.points.out,
                 &extras(
                     &solver.model,
                     Some(&solver.thermal),
                     solver.history(),
-                    &solver.stability,
+                    &solver.state.stability,
                 ),
                 crack_dofs(&solver),
             )?;
             d.next_out += p.output.interval;
         }
         let by_steps =
-            p.output.checkpoint_every > 0 && solver.step % p.output.checkpoint_every == 0;
-        let by_time = solver.time >= d.next_checkpoint_time - 0.5 * solver.dt;
+            p.output.checkpoint_every > 0 && solver.state.step % p.output.checkpoint_every == 0;
+        let by_time = solver.state.time >= d.next_checkpoint_time - 0.5 * solver.state.dt;
         if by_time {
             d.next_checkpoint_time += p.output.checkpoint_interval;
         }
@@ -1375,8 +1369,8 @@ pub fn run_prepared(
                 b.abandon();
             }
             return Err(RunError::Interrupted {
-                step: solver.step,
-                time: solver.time,
+                step: solver.state.step,
+                time: solver.state.time,
                 checkpoint: None,
                 out: out.clone(),
                 resume: format!(
@@ -1406,8 +1400,8 @@ pub fn run_prepared(
                     opts.resume_command.clone()
                 };
                 return Err(RunError::Interrupted {
-                    step: solver.step,
-                    time: solver.time,
+                    step: solver.state.step,
+                    time: solver.state.time,
                     checkpoint: Some(path),
                     out: out.clone(),
                     resume,
@@ -1415,12 +1409,12 @@ pub fn run_prepared(
             }
         }
         if let Some(b) = &bar {
-            b.set_position(solver.step as u64);
-            b.set_message(format!("t = {:.3e} s", solver.time));
-        } else if opts.verbose && solver.step % log_every == 0 {
+            b.set_position(solver.state.step as u64);
+            b.set_message(format!("t = {:.3e} s", solver.state.time));
+        } else if opts.verbose && solver.state.step % log_every == 0 {
             eprintln!(
                 "cpm: step {}/{} t = {:.4e} s",
-                solver.step, info.steps, solver.time
+                solver.state.step, info.steps, solver.state.time
             );
         }
     }
@@ -1437,28 +1431,31 @@ pub fn run_prepared(
         h.finish()?;
     }
     let loop_seconds = t1.elapsed().as_secs_f64();
-    let steps_here = (solver.step - start_step).max(1);
+    let steps_here = (solver.state.step - start_step).max(1);
     let report = |snapshots: usize| RunReport {
         scene: info.clone(),
-        steps: solver.step,
-        time: solver.time,
-        kinetic: solver.energies.kinetic,
-        internal: solver.energies.internal,
-        external: solver.energies.external,
+        steps: solver.state.step,
+        time: solver.state.time,
+        kinetic: solver.state.energies.kinetic,
+        internal: solver.state.energies.internal,
+        external: solver.state.energies.external,
         max_energy_excess: d.max_balance,
         final_balance: if solver.energy_scale() > 0.0 {
-            solver.energies.balance() / solver.energy_scale()
+            solver.state.energies.balance() / solver.energy_scale()
         } else {
             0.0
         },
-        dt_final: solver.dt_control,
-        min_stretch: solver.min_stretch,
+        dt_final: solver.state.dt_control,
+        min_stretch: solver.state.min_stretch,
         setup_seconds,
         loop_seconds,
         ns_per_particle_step: loop_seconds * 1e9 / (steps_here as f64 * info.particles as f64),
         snapshots,
         out: out.clone(),
-        quasi_static: d.quasi_static.clone(),
+        quasi_static: d
+            .quasi_static
+            .as_ref()
+            .and_then(|t| serde_json::from_str(t).ok()),
         heat: heat_summary(&solver),
         fracture: fracture_summary(&solver),
     };
@@ -1466,21 +1463,21 @@ pub fn run_prepared(
         None => {
             // The final state (unless it is already the last snapshot: a
             // static scene ends at its last load step).
-            if solver.step > 0 || series.entries().is_empty() {
-                let points = solver.points.out.clone();
+            if solver.state.step > 0 || series.entries().is_empty() {
+                let points = solver.state.points.out.clone();
                 write_snapshot(
                     p,
                     &solver.model,
                     &mut series,
-                    solver.time,
-                    &solver.u,
-                    &solver.v,
+                    solver.state.time,
+                    &solver.state.u,
+                    &solver.state.v,
                     &points,
                     &extras(
                         &solver.model,
                         Some(&solver.thermal),
                         solver.history(),
-                        &solver.stability,
+                        &solver.state.stability,
                     ),
                     crack_dofs(&solver),
                 )?;
@@ -1496,8 +1493,8 @@ pub fn run_prepared(
             // already the last snapshot of the series).
             // (dt_prev: the step that led to u_prev, which an adaptive
             // control may already have replaced in dt.)
-            let t_good = solver.time
-                - if solver.step > 0 {
+            let t_good = solver.state.time
+                - if solver.state.step > 0 {
                     solver.dt_prev()
                 } else {
                     0.0
@@ -1528,13 +1525,13 @@ pub fn run_prepared(
                 .map(|e| e.0 >= t_good * (1.0 - 1e-12))
                 .unwrap_or(false);
             if !listed {
-                let u_good = solver.u_prev.clone();
-                let v_good = solver.v_now.clone();
+                let u_good = solver.state.u_prev.clone();
+                let v_good = solver.state.v_now.clone();
                 let ex = extras(
                     &solver.model,
                     Some(&solver.thermal),
                     solver.history(),
-                    &solver.stability,
+                    &solver.state.stability,
                 );
                 write_snapshot(
                     p,
@@ -1546,8 +1543,8 @@ pub fn run_prepared(
                     &[],
                     &ex,
                     CrackDofs {
-                        q: &solver.crack_state.q_prev,
-                        qdot: &solver.crack_state.v_now,
+                        q: &solver.state.crack_state.q_prev,
+                        qdot: &solver.state.crack_state.v_now,
                     },
                 )?;
             }

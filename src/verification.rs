@@ -97,11 +97,11 @@ pub fn wave_strip(h: f64, discretization: &str) -> Result<WaveResult, NumericalF
     let mut s = Explicit::new(model, info.dt, 0.05)?;
     let mut history = Vec::with_capacity(info.steps);
     let t0 = std::time::Instant::now();
-    while s.time < end - 0.5 * s.dt {
+    while s.state.time < end - 0.5 * s.state.dt {
         s.step()?;
         history.push((
-            s.time - 0.5 * s.dt,
-            s.model.nodal.interpolate(probe, &s.v)[0],
+            s.state.time - 0.5 * s.state.dt,
+            s.model.nodal.interpolate(probe, &s.state.v)[0],
         ));
     }
     let seconds = t0.elapsed().as_secs_f64();
@@ -112,17 +112,17 @@ pub fn wave_strip(h: f64, discretization: &str) -> Result<WaveResult, NumericalF
     let ((t0, y0), (t1, y1), (_, y2)) = (history[k - 1], history[k], history[k + 1]);
     let t_peak = t1 + 0.5 * (t1 - t0) * (y0 - y2) / (y0 - 2.0 * y1 + y2);
     let c = strip_speed();
-    let t_half = s.time - 0.5 * s.dt;
+    let t_half = s.state.time - 0.5 * s.state.dt;
     let (mut num, mut den) = (0.0, 0.0);
     for j in 0..s.model.n() {
         let exact = sine_squared_pulse(t_half - s.model.particles[j][0] / c, v, pulse);
-        num += (s.model.nodal.interpolate(j, &s.v)[0] - exact).powi(2);
+        num += (s.model.nodal.interpolate(j, &s.state.v)[0] - exact).powi(2);
         den += exact * exact;
     }
     Ok(WaveResult {
         h,
         particles,
-        steps: s.step,
+        steps: s.state.step,
         l2: (num / den).sqrt(),
         probe_speed: xp / (t_peak - 0.5 * pulse),
         seconds,
@@ -324,7 +324,7 @@ pub fn run_to_end(p: &Problem) -> Explicit {
         .unwrap_or_else(|e| panic!("the verification scene builds: {e}"));
     let mut s = Explicit::new(model, info.dt, p.time.energy_tolerance)
         .unwrap_or_else(|e| panic!("the verification scene starts: {e}"));
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step()
             .unwrap_or_else(|e| panic!("the verification scene runs: {e}"));
     }

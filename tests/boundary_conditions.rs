@@ -63,18 +63,18 @@ fn prescribed_velocity_is_exact_at_the_particles() {
         .unwrap()
         .clone();
     let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
-        let t_half = s.time - 0.5 * s.dt;
+        let t_half = s.state.time - 0.5 * s.state.dt;
         // 1e-12 relative to 16.5 m/s: the dense multiplier solve leaves round-off only.
-        let r = s.model.constraints.residual(&s.v, t_half);
+        let r = s.model.constraints.residual(&s.state.v, t_half);
         assert!(
             r < 1e-12 * 16.5,
             "constraint residual {r:e} at step {}",
-            s.step
+            s.state.step
         );
     }
-    let t = s.time;
+    let t = s.state.time;
     let tr = 1.0e-6;
     // The midpoint sum of the ramp is exact for a linear ramp except in the
     // step containing t_r: error ≤ v̄ Δt²/(8 t_r) (2.9e-7 m, 5e-3 of the
@@ -85,8 +85,8 @@ fn prescribed_velocity_is_exact_at_the_particles() {
     } else {
         16.5 * (t - tr / 2.0)
     };
-    let bound = 16.5 * s.dt * s.dt / (8.0 * tr) + 1e-9 * exact;
-    let ux = s.model.nodal.interpolate(row.particle, &s.u)[0];
+    let bound = 16.5 * s.state.dt * s.state.dt / (8.0 * tr) + 1e-9 * exact;
+    let ux = s.model.nodal.interpolate(row.particle, &s.state.u)[0];
     assert!(
         (ux - exact).abs() < bound,
         "u_x = {ux:e}, exact {exact:e}, bound {bound:e}"

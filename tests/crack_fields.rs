@@ -75,10 +75,10 @@ struct Written {
 fn written(s: &Explicit) -> Written {
     let m = &s.model;
     let dofs = CrackDofs {
-        q: &s.crack_state.q,
-        qdot: &s.crack_state.v_now,
+        q: &s.state.crack_state.q,
+        qdot: &s.state.crack_state.v_now,
     };
-    let snap = snapshot(m, &s.u, &s.v, dofs, &s.points.out);
+    let snap = snapshot(m, &s.state.u, &s.state.v, dofs, &s.state.points.out);
     let n = m.n();
     // Beside a crack (a cracked particle in the support) the written
     // stress is the projection of the points'.
@@ -95,6 +95,7 @@ fn written(s: &Explicit) -> Written {
         .map(|j| von_mises(&snap.stress[9 * j..9 * j + 9]))
         .fold(0.0, f64::max);
     let max_points = s
+        .state
         .points
         .out
         .iter()
@@ -138,7 +139,7 @@ fn beside_the_faces(
     let on_crack = |k: usize| {
         let c = set.crack_of[k];
         (c != u32::MAX && set.anchor[c as usize] == m.particles[k])
-            || s.grown.iter().any(|g| g.particles.contains(&k))
+            || s.state.grown.iter().any(|g| g.particles.contains(&k))
     };
     (0..m.n())
         .filter(|&k| !on_crack(k))
@@ -205,7 +206,7 @@ fn check(
         .map(|&(j, n)| normal_stress(wc.stress[j], n).abs())
         .sum::<f64>()
         / near.len() as f64;
-    let balance = cracked.energies.balance() / cracked.energy_scale();
+    let balance = cracked.state.energies.balance() / cracked.energy_scale();
     eprintln!(
         "{name}: {} particles beside the faces; intact mean σnn {intact_mean:.3e} Pa; cracked mean |σnn| {mean:.3e} Pa ({:.2}%), max {worst:.3e} Pa ({:.2}%); \
          largest von Mises written {:.3e}, at the points {:.3e}; energy balance {balance:.2e}",
@@ -245,7 +246,7 @@ fn pre_cracked_faces_pulled_apart_write_no_normal_stress() {
         &format!("[fracture]\ninitial_cracks = [{{ segment = [[-0.001, {Y_CRACK}], [{TIP}, {Y_CRACK}]] }}]\n"),
     ));
     assert!(
-        cracked.crack_state.q.iter().any(|q| q[1].abs() > 0.0),
+        cracked.state.crack_state.q.iter().any(|q| q[1].abs() > 0.0),
         "the crack opens"
     );
     let (mean, worst) = check("pre-cracked", &cracked, &intact, [TIP, Y_CRACK], None);
@@ -279,8 +280,12 @@ fn grown_from_notch(name: &str, extra: &str) -> (f64, f64, Explicit) {
             "[fracture]\ngrowth = true\ntensile_strength = 0.2e9\naveraging_radius = 2.0e-3\n{extra}"
         ),
     ));
-    assert_eq!(grown.grown.len(), 1, "{name}: one crack from the notch");
-    let c = &grown.grown[0];
+    assert_eq!(
+        grown.state.grown.len(),
+        1,
+        "{name}: one crack from the notch"
+    );
+    let c = &grown.state.grown[0];
     eprintln!(
         "{name}: {} path particles, {} enriched, tip at ({:.1}, {:.1}) mm, length {:.1} mm",
         c.particles.len(),
@@ -333,8 +338,11 @@ fn grown_crack_faces_pulled_apart_write_no_normal_stress() {
 fn grown_band_crack_faces_pulled_apart_write_no_normal_stress() {
     let (mean, worst, grown) = grown_from_notch("band", "enrichment = \"band\"\n");
     // Nothing is cut, nothing dropped (the requirement: 0 disabled points).
-    assert_eq!(grown.rebuilt.rows, 0, "no shape row rebuilt");
-    assert_eq!(grown.rebuilt.dropped, 0, "no integration point dropped");
+    assert_eq!(grown.state.rebuilt.rows, 0, "no shape row rebuilt");
+    assert_eq!(
+        grown.state.rebuilt.dropped, 0,
+        "no integration point dropped"
+    );
     // SHORTFALL (issue 13): the requirement is the pre-crack's 5%.
     // Measured 2026-12-18: a mean 21% (max 45%) of the intact stress (the
     // particle representation above: 17% / 48%). Neither contact

@@ -32,10 +32,10 @@ fn run_with_balance(p: &Problem) -> (Explicit, f64) {
     let (model, info) = cpm::scene::build(p, false).unwrap_or_else(|e| panic!("{e}"));
     let mut s = Explicit::new(model, info.dt, p.time.energy_tolerance).unwrap();
     let mut worst = 0.0f64;
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
-        if s.time > 10.0e-6 {
-            worst = worst.max(s.energies.balance().abs() / s.energy_scale());
+        if s.state.time > 10.0e-6 {
+            worst = worst.max(s.state.energies.balance().abs() / s.energy_scale());
         }
     }
     (s, worst)
@@ -43,8 +43,8 @@ fn run_with_balance(p: &Problem) -> (Explicit, f64) {
 
 /// The one crack of a one-notch scene and its angle at 10 mm [deg], logged.
 fn the_crack(s: &Explicit) -> (&cpm::fracture::Crack, f64) {
-    assert_eq!(s.grown.len(), 1, "one crack from the one notch");
-    let c = &s.grown[0];
+    assert_eq!(s.state.grown.len(), 1, "one crack from the one notch");
+    let c = &s.state.grown[0];
     let angle = c.angle(10.0e-3);
     eprintln!(
         "crack: t0 {:.2} us, angle {angle:.1} deg, length {:.1} mm, max speed {:.0} m/s, I/II {:?}, rows {:?}",
@@ -52,7 +52,7 @@ fn the_crack(s: &Explicit) -> (&cpm::fracture::Crack, f64) {
         c.length * 1e3,
         c.max_speed,
         c.modes,
-        s.rebuilt
+        s.state.rebuilt
     );
     (c, angle)
 }
@@ -71,12 +71,12 @@ fn rabczuk_belytschko_2004_no_spurious_cracks_below_the_threshold() {
         0,
         "a wave below the threshold cracked particles"
     );
-    assert!(quiet.grown.is_empty());
+    assert!(quiet.state.grown.is_empty());
     let loud = cpm::verification::run_to_end(&kalthoff(2.0e-3, 40.0e-6, 0.7e9));
     assert!(cracked(&loud) > 0, "the control run cracks nothing");
     // Every cracked particle belongs to the crack grown from the notch tip
     // (50 mm, 25 mm): within its path length of the tip.
-    let c = &loud.grown[0];
+    let c = &loud.state.grown[0];
     let set = loud.model.cracks.as_ref().unwrap();
     for &j in &set.particles {
         let x = loud.model.particles[j];
@@ -126,7 +126,7 @@ fn kalthoff_winkler_1987_low_speed_mode_i_crack_at_70_degrees() {
     // The shipped scene's band enrichment removes no material (issue 13):
     // no shape row rebuilt, no integration point dropped.
     assert_eq!(
-        (s.rebuilt.rows, s.rebuilt.dropped),
+        (s.state.rebuilt.rows, s.state.rebuilt.dropped),
         (0, 0),
         "rows rebuilt / points dropped"
     );
@@ -144,7 +144,7 @@ fn wang_2015_energy_balance_with_cohesive_dissipation() {
     p.fracture.fracture_energy = Some(22.1e3);
     let (s, worst) = run_with_balance(&p);
     assert!(cracked(&s) > 0);
-    let faces = s.energies.cohesive;
+    let faces = s.state.energies.cohesive;
     eprintln!("crack-face work {faces:.3e} J/m, worst balance {worst:.2e}");
     // The faces dissipate: cohesion takes energy out of the body.
     assert!(faces > 0.0, "crack-face work {faces}");
@@ -174,21 +174,21 @@ fn rigid_impactor_conserves_momentum() {
     };
     let p0 = 41.0 * 33.0;
     let mut worst = 0.0f64;
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
-        let plate: f64 = m_plate.iter().zip(&s.v).map(|(m, v)| m * v[0]).sum();
-        let imp = s.impactor.as_ref().unwrap();
+        let plate: f64 = m_plate.iter().zip(&s.state.v).map(|(m, v)| m * v[0]).sum();
+        let imp = s.state.impactor.as_ref().unwrap();
         worst = worst.max(((plate + 41.0 * imp.v) - p0).abs() / p0);
     }
-    let imp = s.impactor.as_ref().unwrap();
+    let imp = s.state.impactor.as_ref().unwrap();
     eprintln!(
         "impactor v {:.2} m/s, momentum error {worst:.2e}, balance {:.2e}",
         imp.v_now,
-        s.energies.balance() / s.energy_scale()
+        s.state.energies.balance() / s.energy_scale()
     );
     assert!(imp.v_now < 33.0, "the impactor was not slowed");
     assert!(worst <= 1e-9, "momentum error {worst:.3e}");
-    assert!((s.energies.balance() / s.energy_scale()).abs() <= 0.02);
+    assert!((s.state.energies.balance() / s.energy_scale()).abs() <= 0.02);
 }
 
 /// The shape rows a grown crack rebuilds stay MLS shape functions of a
@@ -204,7 +204,7 @@ fn belytschko_1994_rebuilt_rows_keep_linear_consistency() {
     let mut p = kalthoff(2.0e-3, 60.0e-6, 0.7e9);
     p.fracture.enrichment = cpm::problem::schema::CrackEnrichment::Particle;
     let s = cpm::verification::run_to_end(&p);
-    assert!(s.rebuilt.rows > 0, "no row was rebuilt");
+    assert!(s.state.rebuilt.rows > 0, "no row was rebuilt");
     let m = &s.model;
     let t = &m.rule.shapes;
     let rho = m.mls.rho;
@@ -230,7 +230,7 @@ fn belytschko_1994_rebuilt_rows_keep_linear_consistency() {
             "row {g}: sum N X = ({sx}, {sy}) at {xg:?}"
         );
     }
-    assert_eq!(dropped, s.rebuilt.dropped, "dropped rows");
+    assert_eq!(dropped, s.state.rebuilt.dropped, "dropped rows");
     assert!(zeros > 0, "no particle was hidden by the crack");
 }
 
@@ -257,7 +257,7 @@ fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis() {
     // The balance with plastic heating (adiabatic: the plastic work is in
     // the internal work) and the band's cohesive work, within 2%.
     assert!(worst <= 0.02, "energy balance {worst:.3e} of the input");
-    assert!(s.plastic_work > 0.0);
+    assert!(s.state.plastic_work > 0.0);
     assert!(
         c.length >= 10.0e-3,
         "the band is {:.1} mm long",

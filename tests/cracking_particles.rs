@@ -59,7 +59,7 @@ fn stress_near_middle(s: &cpm::time::Explicit) -> (f64, f64) {
         .points
         .iter()
         .zip(&s.model.rule.weights)
-        .zip(&s.points.out)
+        .zip(&s.state.points.out)
     {
         if (x[0] - 0.02).abs() < 1e-3 {
             f += w * o.cauchy[0];
@@ -76,7 +76,7 @@ fn pre_cracked_strip_pulled_apart_carries_no_traction_across_the_crack() {
     let cracked = cpm::verification::run_to_end(&strip(true));
     let nc = cracked.model.cracks.as_ref().map_or(0, |c| c.len());
     let ((si, mi), (sc, mc)) = (stress_near_middle(&intact), stress_near_middle(&cracked));
-    let balance = |s: &cpm::time::Explicit| s.energies.balance() / s.energy_scale();
+    let balance = |s: &cpm::time::Explicit| s.state.energies.balance() / s.energy_scale();
     eprintln!(
         "{nc} cracked particles; mean σxx within 1 mm of the middle: intact {si:.3e} Pa, cracked {sc:.3e} Pa (max |σxx| {mi:.3e}, {mc:.3e}); energy balance intact {:.2e}, cracked {:.2e}",
         balance(&intact),
@@ -94,7 +94,7 @@ fn pre_cracked_strip_pulled_apart_carries_no_traction_across_the_crack() {
     // intact run's).
     assert!(balance(&cracked).abs() < 0.01);
     assert!(
-        cracked.crack_state.q.iter().all(|q| q[0] > 0.0),
+        cracked.state.crack_state.q.iter().all(|q| q[0] > 0.0),
         "the crack opens"
     );
 }

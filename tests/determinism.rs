@@ -22,7 +22,7 @@ fn run(threads: usize) -> (Vec<[f64; 2]>, f64) {
         for _ in 0..60 {
             s.step().unwrap();
         }
-        (s.u.clone(), s.energies.internal)
+        (s.state.u.clone(), s.state.energies.internal)
     })
 }
 

@@ -29,10 +29,10 @@ fn outcome(p: &Problem) -> Outcome {
         }
     };
     let mut excess: f64 = 0.0;
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         if let Err(e) = s.step() {
             // The failure names its cause, and the last good state is finite.
-            assert!(s.u_prev.iter().flatten().all(|x| x.is_finite()));
+            assert!(s.state.u_prev.iter().flatten().all(|x| x.is_finite()));
             let cause = match &e.cause {
                 FailureCause::EnergyBlowUp { .. } => "energy blow-up".to_string(),
                 FailureCause::NonFinite => "non-finite field".to_string(),
@@ -47,22 +47,22 @@ fn outcome(p: &Problem) -> Outcome {
                 step: e.step,
             };
         }
-        if s.energy_scale() > 0.0 && s.step > cpm::time::central_difference::STARTUP_STEPS {
-            excess = excess.max(s.energies.balance() / s.energy_scale());
+        if s.energy_scale() > 0.0 && s.state.step > cpm::time::central_difference::STARTUP_STEPS {
+            excess = excess.max(s.state.energies.balance() / s.energy_scale());
         }
     }
     if let Err(e) = s.sync_heat() {
         return Outcome::Stopped {
             cause: format!("heat: {e}"),
-            step: s.step,
+            step: s.state.step,
         };
     }
     assert!(
-        s.u.iter().flatten().all(|x| x.is_finite()),
+        s.state.u.iter().flatten().all(|x| x.is_finite()),
         "finite displacement"
     );
     assert!(
-        s.v.iter().flatten().all(|x| x.is_finite()),
+        s.state.v.iter().flatten().all(|x| x.is_finite()),
         "finite velocity"
     );
     if let Some(t) = s.thermal.point_temperatures() {

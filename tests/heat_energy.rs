@@ -31,7 +31,7 @@ fn heat_content_equals_beta_times_plastic_work() {
         let s = run(&p);
         let beta = p.heat.taylor_quinney;
         let q = s.thermal.heat_content(&s.model.rule);
-        let wp = s.plastic_work;
+        let wp = s.state.plastic_work;
         let rel = (q - beta * wp).abs() / (beta * wp);
         eprintln!(
             "{mode}: Wp = {wp:.6e} J/m, heat = {q:.6e} J/m, |heat − β Wp| / β Wp = {rel:.2e}, ARKODE {:?}",
@@ -65,14 +65,17 @@ fn thermal_softening_acts_through_the_current_temperature() {
     off.heat = Default::default();
     let a = run(&cold);
     let b = run(&off);
-    assert_eq!(a.u, b.u, "β = 0 must reproduce the isothermal run exactly");
+    assert_eq!(
+        a.state.u, b.state.u,
+        "β = 0 must reproduce the isothermal run exactly"
+    );
     let mut hot = cold.clone();
     hot.heat.taylor_quinney = 0.9;
     let c = run(&hot);
     eprintln!(
         "internal work: β = 0 {:.6e}, β = 0.9 {:.6e} J/m",
-        a.energies.internal, c.energies.internal
+        a.state.energies.internal, c.state.energies.internal
     );
-    assert!(c.energies.internal < a.energies.internal);
+    assert!(c.state.energies.internal < a.state.energies.internal);
     assert_eq!(hot.heat.mode, HeatMode::Adiabatic);
 }

@@ -40,11 +40,11 @@ fn explicit_phase_starts_in_equilibrium() {
     let stored = s.stored_energy();
     assert!(stored > 0.0);
     // The displacement carried over exactly.
-    assert!(s.u.iter().zip(&u).all(|(a, b)| a == b));
+    assert!(s.state.u.iter().zip(&u).all(|(a, b)| a == b));
     let mut worst: f64 = 0.0;
     for _ in 0..100 {
         s.step().unwrap();
-        worst = worst.max(s.energies.kinetic);
+        worst = worst.max(s.state.energies.kinetic);
     }
     eprintln!(
         "stored {stored:.4e} J/m, max kinetic over 100 steps {worst:.3e} J/m ({:.2e})",

@@ -154,6 +154,185 @@ fn kill_restart_matches(dir: &Path, file: &Path, marker: &str) {
     assert!(a.join(marker).exists());
 }
 
+/// The seed of the kill steps: `CPM_KILL_SEED` when set (to repeat a
+/// failure), else drawn from the clock; printed with every failure.
+fn kill_seed() -> u64 {
+    std::env::var("CPM_KILL_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        })
+}
+
+/// Three kill steps in [lo, hi), sorted, from `seed` (SplitMix64).
+fn kill_steps(seed: u64, lo: usize, hi: usize) -> Vec<usize> {
+    let mut x = seed;
+    let mut next = || {
+        x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = x;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut v: Vec<usize> = (0..3)
+        .map(|_| lo + (next() % (hi - lo) as u64) as usize)
+        .collect();
+    v.sort_unstable();
+    v
+}
+
+/// Runs `file ARGS` uninterrupted into DIR/a; then into DIR/b, killed with
+/// SIGKILL as soon as a checkpoint of step ≥ k exists, for each of three
+/// kill steps k drawn from a seed in [1, `last`) (`last`: the step of the
+/// run's last periodic checkpoint), each time resumed with `--restart`;
+/// asserts that every output file of DIR/b is bit-identical to DIR/a's.
+fn three_kills_match(dir: &Path, file: &Path, args: &[&str], last: usize) {
+    let seed = kill_seed();
+    let steps = kill_steps(seed, 1, last);
+    let ctx = format!("kill steps {steps:?} (CPM_KILL_SEED={seed})");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let run = |out: &Path, restart: bool| {
+        let mut c = cpm();
+        c.args(["run", file.to_str().unwrap()])
+            .args(if restart {
+                ["--restart", out.to_str().unwrap()]
+            } else {
+                ["--out", out.to_str().unwrap()]
+            })
+            .arg("-q")
+            .args(args)
+            .stderr(Stdio::piped());
+        c
+    };
+    let o = run(&a, false).output().unwrap();
+    assert!(
+        o.status.success(),
+        "{ctx}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let newest = |out: &Path| {
+        cpm::checkpoint::list(out)
+            .last()
+            .and_then(|p| {
+                p.file_stem()?
+                    .to_str()?
+                    .strip_prefix("ckpt_")?
+                    .parse::<usize>()
+                    .ok()
+            })
+            .unwrap_or(0)
+    };
+    for (i, &k) in steps.iter().enumerate() {
+        let mut child = run(&b, i > 0).stderr(Stdio::null()).spawn().unwrap();
+        assert!(
+            wait_until(&mut child, || newest(&b) >= k),
+            "{ctx}: the run ended before a checkpoint of step {k}"
+        );
+        child.kill().unwrap(); // SIGKILL
+        let _ = child.wait();
+        assert!(
+            !b.join("summary.json").exists(),
+            "{ctx}: the killed run must not look complete"
+        );
+    }
+    let o = run(&b, true).output().unwrap();
+    assert!(
+        o.status.success(),
+        "{ctx}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&oa), names(&ob), "{ctx}");
+    for ((n, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(x == y, "{ctx}: {n} differs");
+    }
+}
+
+/// Issue 16: the growth scene (band enrichment, traction-free), killed
+/// three times and resumed, is bit-identical (2 mm: 239 steps).
+#[test]
+fn kalthoff_growth_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-kw");
+    let file = root().join("problems/kalthoff_winkler.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+    ];
+    three_kills_match(&dir, &file, &args, 210);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The particle representation with cut rows (`growth.cut`): the rebuilt
+/// and dropped shape rows are part of the checkpoint (its ModelState).
+#[test]
+fn kalthoff_particle_cracks_with_cut_rows_restart_bit_identically() {
+    let dir = scratch("kill3-kwp");
+    let file = root().join("problems/kalthoff_winkler.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+        "--set",
+        "fracture.enrichment=\"particle\"",
+    ];
+    three_kills_match(&dir, &file, &args, 210);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The explicit impactor's state (position, velocity, contact force) is
+/// part of the checkpoint.
+#[test]
+fn kalthoff_impactor_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-imp");
+    let file = root().join("problems/kalthoff_winkler_impactor.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+    ];
+    three_kills_match(&dir, &file, &args, 210);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The high-speed scene: Johnson–Cook, adiabatic heat, the stability map
+/// and a shear band grown by loss of stability, with cohesion.
+#[test]
+fn kalthoff_high_speed_band_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-high");
+    let file = root().join("problems/kalthoff_winkler_high.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+    ];
+    three_kills_match(&dir, &file, &args, 210);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The Zhou–Ravichandran–Rosakis plate (2 mm: 280 steps).
+#[test]
+fn zhou_band_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-zhou");
+    let file = root().join("problems/zhou_single_notch.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+    ];
+    three_kills_match(&dir, &file, &args, 270);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sigkill_then_restart_is_bit_identical() {
     let dir = scratch("kill");
@@ -402,39 +581,52 @@ fn killed_after_checkpoint(file: &Path, out: &Path) {
 }
 
 /// Failure 1: SIGINT on a growth run stopped with a checkpoint and a
-/// resume hint that `--restart` then refused. Now: exit 130, no
-/// checkpoint, and the message says the scene cannot be resumed.
+/// resume hint that `--restart` then refused. Now: exit 130 with a
+/// checkpoint, and the printed resume command completes the run with
+/// every output bit-identical to an uninterrupted one.
 #[test]
-fn sigint_on_a_growth_run_promises_no_restart() {
+fn sigint_on_a_growth_run_resumes_bit_identically() {
     let dir = scratch("growth-int");
-    let out = dir.join("out");
+    let (a, out) = (dir.join("a"), dir.join("out"));
     let file = root().join("problems/kalthoff_winkler.toml");
-    let mut child = cpm()
-        .args([
+    let coarse = ["--set", "particles.spacing=2e-3"];
+    let run_a = |out: &Path| {
+        let mut c = cpm();
+        c.args([
             "run",
             file.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "-q",
         ])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        .args(coarse);
+        c
+    };
+    assert!(run_a(&a).status().unwrap().success());
+    let mut child = run_a(&out).stderr(Stdio::piped()).spawn().unwrap();
     assert!(wait_until(&mut child, || {
         std::fs::read_to_string(out.join("particles.pvd"))
-            .is_ok_and(|t| t.matches("<DataSet").count() >= 2)
+            .is_ok_and(|t| t.matches("<DataSet").count() >= 4)
     }));
     sigint(&child);
     let o = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(130), "{err}");
-    assert!(
-        err.contains("no checkpoint written") && err.contains("cannot be resumed"),
-        "{err}"
-    );
-    assert!(err.contains("fracture.growth"), "names the cause: {err}");
-    assert!(!err.contains("resume with"), "{err}");
-    assert!(cpm::checkpoint::list(&out).is_empty());
+    assert!(err.contains("resume with"), "{err}");
+    assert!(!cpm::checkpoint::list(&out).is_empty(), "{err}");
+    let o = Command::new(env!("CARGO_BIN_EXE_cpm"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--restart",
+            out.to_str().unwrap(),
+        ])
+        .args(coarse)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert_same(&a, &out);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

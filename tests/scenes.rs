@@ -25,12 +25,12 @@ fn traction_gives_the_momentum_of_newtons_law() {
         let (model, info) = cpm::scene::build(&p, false).unwrap();
         let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
         let mut mv = vec![[0.0; 2]; s.model.n()];
-        while s.step < info.steps {
+        while s.state.step < info.steps {
             s.step().unwrap();
         }
-        s.model.mass.apply(&s.v, &mut mv);
+        s.model.mass.apply(&s.state.v, &mut mv);
         let p_sum = mv.iter().fold([0.0; 2], |a, b| [a[0] + b[0], a[1] + b[1]]);
-        let t_half = s.time - 0.5 * s.dt;
+        let t_half = s.state.time - 0.5 * s.state.dt;
         let exact = [1.0e6 * 0.01 * t_half, -5.0e5 * 0.01 * t_half];
         for k in 0..2 {
             // 1e-10 relative: sums of ~10³ terms of round-off.
@@ -56,18 +56,18 @@ fn uniform_initial_velocity_is_a_rigid_translation() {
     let p = parse(&text);
     let (model, info) = cpm::scene::build(&p, false).unwrap();
     let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
     }
     for j in 0..s.model.n() {
-        let u = s.model.nodal.interpolate(j, &s.u);
+        let u = s.model.nodal.interpolate(j, &s.state.u);
         // 1e-12 relative: F = I exactly, so no internal force arises; round-off only.
         assert!(
-            (u[0] - 3.0 * s.time).abs() < 1e-12 * 3.0 * s.time
-                && (u[1] + s.time).abs() < 1e-12 * s.time
+            (u[0] - 3.0 * s.state.time).abs() < 1e-12 * 3.0 * s.state.time
+                && (u[1] + s.state.time).abs() < 1e-12 * s.state.time
         );
     }
-    assert!((s.energies.total() / s.energies.initial - 1.0).abs() < 1e-12);
+    assert!((s.state.energies.total() / s.state.energies.initial - 1.0).abs() < 1e-12);
 }
 
 /// A polygonal plate with a circular and a polygonal hole: SCNI cells tile it
@@ -102,7 +102,7 @@ fn polygon_with_holes_builds_and_runs() {
         // circle's inscribed polygon: 0.00135 − 0.00006 − ≈π 0.005².
         assert!((exact - (0.00135 - 0.00006 - std::f64::consts::PI * 2.5e-5)).abs() < 1e-3 * exact);
         let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-        while s.step < info.steps {
+        while s.state.step < info.steps {
             s.step().unwrap();
         }
     }
@@ -158,13 +158,19 @@ fn johnson_cook_plate_under_impact_stays_balanced() {
     let p = parse(text);
     let (model, info) = cpm::scene::build(&p, false).unwrap();
     let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
     }
     // ρ c v = 8000 × 5654 × 100 = 4.5 GPa > A: the impacted end yields.
-    let yielded = s.points.out.iter().filter(|o| o.plastic_work > 0.0).count();
+    let yielded = s
+        .state
+        .points
+        .out
+        .iter()
+        .filter(|o| o.plastic_work > 0.0)
+        .count();
     assert!(yielded > 0, "no plastic point");
-    let rel = s.energies.balance() / s.energy_scale();
+    let rel = s.state.energies.balance() / s.energy_scale();
     // 1%: as for the elastic stability runs.
     assert!(rel.abs() < 1e-2, "balance {rel:.3e}");
 }

@@ -23,10 +23,10 @@ fn safety_0_9_is_stable_and_balanced() {
         let p = cpm::verification::strip(1e-3, 0.1, 0.008, 15e-6, 0.9, disc, left);
         let (model, info) = cpm::scene::build(&p, false).unwrap();
         let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-        while s.step < info.steps {
+        while s.state.step < info.steps {
             s.step().unwrap_or_else(|e| panic!("{disc}: {e}"));
         }
-        let e = s.energies;
+        let e = s.state.energies;
         let rel = e.balance().abs() / s.energy_scale();
         eprintln!(
             "{disc}: {} steps, final balance {rel:.3e} of the input",
@@ -44,7 +44,7 @@ fn safety_1_5_blows_up_and_is_stopped() {
     let (model, info) = cpm::scene::build(&p, false).unwrap();
     let mut s = Explicit::new(model, info.dt, p.time.energy_tolerance).unwrap();
     let mut failure = None;
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         if let Err(e) = s.step() {
             failure = Some(e);
             break;
@@ -65,6 +65,7 @@ fn safety_1_5_blows_up_and_is_stopped() {
     );
     // The last good state is finite.
     assert!(s
+        .state
         .u_prev
         .iter()
         .all(|u| u[0].is_finite() && u[1].is_finite()));

@@ -78,21 +78,24 @@ fn svk_block_loses_stability_at_the_closed_form_stretch() {
     // ones are the boundary rows, where the driven edges disturb the
     // homogeneous state).
     let np = s.model.rule.len();
-    while s.step < info.steps && 2 * s.unstable_points < np {
+    while s.state.step < info.steps && 2 * s.state.unstable_points < np {
         s.step().unwrap();
     }
-    let first = s.first_unstable.expect("the block must lose stability");
+    let first = s
+        .state
+        .first_unstable
+        .expect("the block must lose stability");
     assert!(
-        2 * s.unstable_points >= np,
+        2 * s.state.unstable_points >= np,
         "half the block never became unstable"
     );
-    let t = s.time;
+    let t = s.state.time;
     let s_found = stretch(t);
     // One step of stretch: V Δt / L.
     let ds = v * info.dt / l;
     eprintln!(
         "half the points unstable at t = {t:.4e} s: stretch {s_found:.5} (closed form 0.70562, one step = {ds:.1e}), {} unstable points of {np}; the first point at stretch {:.5}",
-        s.unstable_points,
+        s.state.unstable_points,
         stretch(first)
     );
     // Within 2 steps plus 0.5% for the inertia of the driven block (the
@@ -139,14 +142,20 @@ fn elastic_waves_leave_every_point_stable() {
         let (model, info) = cpm::scene::build(&p, false).unwrap();
         let mut s = Explicit::new(model, info.dt, p.time.energy_tolerance).unwrap();
         let mut lowest = f64::INFINITY;
-        while s.step < info.steps {
+        while s.state.step < info.steps {
             s.step().unwrap();
-            if s.step.is_multiple_of(5) {
-                lowest = lowest.min(s.stability.iter().cloned().fold(f64::INFINITY, f64::min));
+            if s.state.step.is_multiple_of(5) {
+                lowest = lowest.min(
+                    s.state
+                        .stability
+                        .iter()
+                        .cloned()
+                        .fold(f64::INFINITY, f64::min),
+                );
             }
         }
         eprintln!("{name}: lowest det Q / μ(λ+2μ) over the run {lowest:.4}");
-        assert!(s.first_unstable.is_none(), "{name}");
+        assert!(s.state.first_unstable.is_none(), "{name}");
         assert!(lowest > 0.5, "{name}: {lowest}");
     }
 }
@@ -176,12 +185,13 @@ fn adiabatic_shear_layer_loses_stability_and_isothermal_does_not() {
     let iso = cpm::verification::run_to_end(&cold);
     eprintln!(
         "adiabatic: first unstable at {:?} s, {} unstable points at the end; isothermal: {:?}",
-        hot.first_unstable, hot.unstable_points, iso.first_unstable
+        hot.state.first_unstable, hot.state.unstable_points, iso.state.first_unstable
     );
     let t = hot
+        .state
         .first_unstable
         .expect("the adiabatic layer loses stability");
     assert!(t > 1e-6 && t < 6e-6, "{t}");
-    assert!(iso.first_unstable.is_none());
-    assert!(iso.stability.iter().all(|&x| x > 0.0));
+    assert!(iso.state.first_unstable.is_none());
+    assert!(iso.state.stability.iter().all(|&x| x > 0.0));
 }

@@ -29,12 +29,12 @@ fn run(mass: &str, integration: &str) -> (f64, usize) {
         *v = [(std::f64::consts::PI * x[0] / L).sin(), 0.0];
     }
     let mut s = Explicit::new(model, info.dt, 0.05).unwrap();
-    let e0 = s.energies.initial;
+    let e0 = s.state.energies.initial;
     let mut worst: f64 = 0.0;
-    while s.step < info.steps {
+    while s.state.step < info.steps {
         s.step().unwrap();
-        if s.step > 1 {
-            let e = s.energies;
+        if s.state.step > 1 {
+            let e = s.state.energies;
             worst = worst.max((e.total() - e0).abs() / e0);
         }
     }

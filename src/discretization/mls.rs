@@ -259,7 +259,7 @@ pub fn build_table(
 pub const DROP_AMPLIFICATION: f64 = 1.2;
 
 /// What a rebuild did to its rows.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Rebuilt {
     /// Rows evaluated again.
     pub rows: usize,

@@ -34,7 +34,7 @@ use crate::material::Tangent2;
 pub const GRID: usize = 180;
 
 /// Failure mode from the angle between the jump m and the normal N.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Mode {
     /// ∠(m, N) < 45°: opening (a crack).
     I,

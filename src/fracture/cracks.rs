@@ -27,7 +27,7 @@ use std::collections::HashSet;
 use crate::discretization::Visibility;
 
 /// The cracked particles of a model.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct CrackSet {
     /// Crack segments (obstacles for the visibility criterion).
     pub segments: Vec<[[f64; 2]; 2]>,

@@ -101,7 +101,7 @@ pub struct GrowthSettings {
 }
 
 /// One crack grown during the run.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Crack {
     /// Index of the site it started from.
     pub site: usize,
@@ -124,7 +124,6 @@ pub struct Crack {
     /// Particles that cracked in mode I and in mode II.
     pub modes: [usize; 2],
     /// (time, length, tip) after every growth event.
-    #[serde(skip)]
     pub history: Vec<(f64, f64, [f64; 2])>,
     /// Largest windowed tip speed [m/s].
     pub max_speed: f64,

@@ -42,7 +42,7 @@ pub struct PointInput {
 }
 
 /// What a material point returns.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 pub struct PointOutput {
     /// First Piola–Kirchhoff stress P (in-plane).
     pub p: Tensor2,

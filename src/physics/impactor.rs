@@ -32,7 +32,7 @@ pub struct Impactor {
 }
 
 /// The impactor's state.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImpactorState {
     /// Displacement along the normal at tⁿ [m].
     pub s: f64,

@@ -143,7 +143,7 @@ impl Transpose {
 }
 
 /// Per-integration-point results of the last force evaluation.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PointStates {
     /// Material output at each integration point.
     pub out: Vec<PointOutput>,

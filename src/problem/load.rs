@@ -310,12 +310,7 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
         validate::check_impactor(i, &mut semantic);
     }
     if let Some(f) = &fracture {
-        validate::check_fracture(
-            f,
-            matches!(&quasi_static, Some(Some(_))),
-            output.as_ref(),
-            &mut semantic,
-        );
+        validate::check_fracture(f, matches!(&quasi_static, Some(Some(_))), &mut semantic);
     }
     diags.extend(semantic);
 

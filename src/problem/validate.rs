@@ -774,7 +774,6 @@ pub(super) fn check_heat(
 pub(super) fn check_fracture(
     f: &super::schema::Fracture,
     quasi_static: bool,
-    output: Option<&Output>,
     out: &mut Vec<Diagnostic>,
 ) {
     for (i, c) in f.initial_cracks.iter().enumerate() {
@@ -857,16 +856,6 @@ pub(super) fn check_fracture(
             "a quasi-static phase with cracked particles is not supported yet",
             format!("{} cracks", f.initial_cracks.len()),
         );
-    }
-    if let Some(o) = output {
-        if o.checkpoint_every > 0 || o.checkpoint_interval > 0.0 {
-            push(
-                out,
-                "output.checkpoint_every",
-                "checkpoints are not supported with cracked particles yet",
-                o.checkpoint_every.to_string(),
-            );
-        }
     }
 }
 

@@ -33,6 +33,7 @@ use crate::physics::constraints::ramp;
 use crate::physics::momentum::{internal_force, Enrichment, PointFailure, PointStates};
 use crate::solver::mass::Mass;
 use crate::time::heat::{Adiabatic, Diffusive, Thermal};
+pub use crate::time::state::{ModelState, ShapeValues, State, Workspace};
 use rayon::prelude::*;
 
 /// The temperature state a model starts with.
@@ -80,7 +81,7 @@ pub const STARTUP_STEPS: usize = 20;
 pub const STARTUP_FACTOR: f64 = 10.0;
 
 /// Energies at one time [J per unit thickness].
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energies {
     /// Time tⁿ [s].
     pub time: f64,
@@ -190,7 +191,7 @@ impl std::fmt::Display for NumericalFailure {
 impl std::error::Error for NumericalFailure {}
 
 /// The enriched unknowns of the cracked particles and their workspaces.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct CrackState {
     /// q_J at tⁿ.
     pub q: Vec<[f64; 2]>,
@@ -253,82 +254,17 @@ const CHUNK: usize = 1024;
 /// Solver state and workspaces (allocated once).
 #[derive(Debug)]
 pub struct Explicit {
-    /// The model.
+    /// The model (the discretisation; grown cracks change its crack set
+    /// and, with `growth.cut`, its shape values: see [`ModelState`]).
     pub model: Model,
-    /// Time step Δt [s].
-    pub dt: f64,
-    /// Current time tⁿ.
-    pub time: f64,
-    /// Step counter n.
-    pub step: usize,
-    /// Displacement coefficients uⁿ.
-    pub u: Vec<[f64; 2]>,
-    /// Velocity coefficients v^{n−½} (v⁰ before the first step).
-    pub v: Vec<[f64; 2]>,
-    /// Velocity coefficients at tⁿ (average of the half steps), for output.
-    pub v_now: Vec<[f64; 2]>,
-    /// The state of the previous step: u^{n−1}.
-    pub u_prev: Vec<[f64; 2]>,
-    /// Integration point states at uⁿ.
-    pub points: PointStates,
-    /// Energies at the last completed balance.
-    pub energies: Energies,
+    /// The run state: everything a step reads that an earlier step wrote.
+    pub state: State,
     /// Temperature state (Off when the scene has no heat).
     pub thermal: Thermal,
-    /// Plastic work Wᵖ = Σ_steps Σ_g w_g Δwᵖ_g [J per unit thickness].
-    pub plastic_work: f64,
-    /// Enriched unknowns of the cracked particles: q_J, their velocity
-    /// (half step), velocity at tⁿ, previous q, forces (empty without cracks).
-    pub crack_state: CrackState,
-    /// Material stability at every integration point from the last check:
-    /// min_N det Q(N) / (μ(λ+2μ)) (empty unless `stability_every` > 0).
-    pub stability: Vec<f64>,
-    /// Time of the first check that found an unstable point.
-    pub first_unstable: Option<f64>,
-    /// Unstable points at the last check.
-    pub unstable_points: usize,
-    /// The cracks grown during the run.
-    pub grown: Vec<crate::fracture::Crack>,
-    /// Initiation sites already used.
-    pub site_used: Vec<bool>,
-    /// Workspace of the shape-row rebuild after a crack grows: the rows the
-    /// new obstacle cuts, and one row buffer.
-    rebuild: (Vec<usize>, crate::discretization::mls::ShapeRow),
-    /// What the shape-row rebuilds after crack growth did, summed.
-    pub rebuilt: crate::discretization::mls::Rebuilt,
-    /// The integration points whose rows hold a cracked particle (the only
-    /// ones the enrichment changes), and how many cracked particles the
-    /// mask covers; extended as particles crack, rebuilt when empty (after
-    /// a restore).
-    enriched_points: (Vec<bool>, usize),
-    /// The impactor's state (None without an impactor).
-    pub impactor: Option<crate::physics::impactor::ImpactorState>,
-    energy_tolerance: f64,
-    energy_scale: f64,
-    f_int: Vec<[f64; 2]>,
-    f_int_prev: Vec<[f64; 2]>,
-    f_ext: Vec<[f64; 2]>,
-    f_ext_prev: Vec<[f64; 2]>,
-    traction_work: f64,
-    reaction_work: f64,
-    acc: Vec<[f64; 2]>,
-    impulse: Vec<[f64; 2]>,
-    scratch: Vec<[f64; 2]>,
-    hist_old: Vec<f64>,
-    hist_new: Vec<f64>,
-    /// Partial sums of the balance, one per chunk of [`CHUNK`] particles.
-    partials: Vec<[f64; 3]>,
-    /// Δt^{n−½}: the step of the last displacement update (equal to `dt`
-    /// unless the step is adaptive).
-    dt_prev: f64,
     /// Adaptive step control (None: Δt fixed for the run).
     adaptive: Option<AdaptiveStep>,
-    /// Smallest in-plane principal stretch min_g σ_min(F_g) seen by the
-    /// adaptive step control (1 when it is off).
-    pub min_stretch: f64,
-    /// The adaptive control's step before the cut that lands the last step
-    /// on the end time (equal to `dt` when the step is fixed).
-    pub dt_control: f64,
+    /// Scratch buffers.
+    ws: Workspace,
 }
 
 /// Adaptive time step (`time.adaptive`): before every step
@@ -404,7 +340,8 @@ impl Explicit {
 
     /// Stored energy Σ_g w_g W(F_g) of the current state [J per unit thickness].
     pub fn stored_energy(&self) -> f64 {
-        self.points
+        self.state
+            .points
             .out
             .iter()
             .zip(&self.model.rule.weights)
@@ -480,48 +417,52 @@ impl Explicit {
             });
         let mut s = Explicit {
             thermal,
-            plastic_work: 0.0,
-            crack_state,
-            stability: Vec::new(),
-            first_unstable: None,
-            unstable_points: 0,
-            grown: Vec::new(),
-            site_used,
-            rebuild: (Vec::new(), Vec::new()),
-            rebuilt: Default::default(),
-            enriched_points: (Vec::new(), 0),
-            impactor,
-            dt,
-            time: 0.0,
-            step: 0,
-            u_prev: u0.clone(),
-            u: u0,
-            v_now: v.clone(),
-            v,
-            points: PointStates::default(),
-            energies: Energies::default(),
-            energy_tolerance,
-            energy_scale: 0.0,
-            f_int: vec![[0.0; 2]; n],
-            f_int_prev: vec![[0.0; 2]; n],
-            f_ext: vec![[0.0; 2]; n],
-            f_ext_prev: vec![[0.0; 2]; n],
-            traction_work: 0.0,
-            reaction_work: 0.0,
-            acc: vec![[0.0; 2]; n],
-            impulse,
-            scratch: vec![[0.0; 2]; n],
-            hist_new: hist_old.clone(),
-            hist_old,
-            partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
-            dt_prev: dt,
             adaptive: None,
-            min_stretch: 1.0,
-            dt_control: dt,
+            ws: Workspace {
+                acc: vec![[0.0; 2]; n],
+                impulse,
+                scratch: vec![[0.0; 2]; n],
+                partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
+                rebuild: (Vec::new(), Vec::new()),
+                enriched_points: (Vec::new(), 0),
+            },
+            state: State {
+                plastic_work: 0.0,
+                crack_state,
+                stability: Vec::new(),
+                first_unstable: None,
+                unstable_points: 0,
+                grown: Vec::new(),
+                site_used,
+                rebuilt: Default::default(),
+                impactor,
+                dt,
+                time: 0.0,
+                step: 0,
+                u_prev: u0.clone(),
+                u: u0,
+                v_now: v.clone(),
+                v,
+                points: PointStates::default(),
+                energies: Energies::default(),
+                energy_tolerance,
+                energy_scale: 0.0,
+                f_int: vec![[0.0; 2]; n],
+                f_int_prev: vec![[0.0; 2]; n],
+                f_ext: vec![[0.0; 2]; n],
+                f_ext_prev: vec![[0.0; 2]; n],
+                traction_work: 0.0,
+                reaction_work: 0.0,
+                hist_new: hist_old.clone(),
+                hist_old,
+                dt_prev: dt,
+                min_stretch: 1.0,
+                dt_control: dt,
+            },
             model,
         };
-        let k0 = s.model.mass.kinetic_energy(&s.v, &mut s.scratch);
-        s.energies = Energies {
+        let k0 = s.model.mass.kinetic_energy(&s.state.v, &mut s.ws.scratch);
+        s.state.energies = Energies {
             time: 0.0,
             kinetic: k0,
             internal: 0.0,
@@ -531,7 +472,7 @@ impl Explicit {
         };
         s.forces()?;
         if preloaded {
-            s.energy_scale = s.stored_energy().abs();
+            s.state.energy_scale = s.stored_energy().abs();
         }
         Ok(s)
     }
@@ -540,7 +481,7 @@ impl Explicit {
     fn forces(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
         if let Some(set) = &m.cracks {
-            let (mask, covered) = &mut self.enriched_points;
+            let (mask, covered) = &mut self.ws.enriched_points;
             if mask.len() != m.rule.len() || *covered > set.len() {
                 mask.clear();
                 mask.resize(m.rule.len(), false);
@@ -556,49 +497,49 @@ impl Explicit {
         }
         let enrichment = m.cracks.as_ref().map(|set| Enrichment {
             set,
-            q: &self.crack_state.q,
+            q: &self.state.crack_state.q,
             particles: &m.particles,
-            points: Some(&self.enriched_points.0),
+            points: Some(&self.ws.enriched_points.0),
         });
         internal_force(
             &m.rule,
             &m.transpose,
             m.material.as_ref(),
-            &self.u,
-            self.dt,
+            &self.state.u,
+            self.state.dt,
             self.thermal.point_temperatures(),
             enrichment.as_ref(),
-            &self.hist_old,
-            &mut self.hist_new,
-            &mut self.points,
-            &mut self.f_int,
+            &self.state.hist_old,
+            &mut self.state.hist_new,
+            &mut self.state.points,
+            &mut self.state.f_int,
         )
         .map_err(|p| NumericalFailure {
-            step: self.step,
-            time: self.time,
+            step: self.state.step,
+            time: self.state.time,
             cause: FailureCause::Material(p),
         })?;
         if let Some(en) = &enrichment {
             en.gather(
                 &m.rule,
                 &m.transpose,
-                &self.points.out,
-                &mut self.crack_state.f,
+                &self.state.points.out,
+                &mut self.state.crack_state.f,
             );
         }
         // Without loads f_ext stays zero: no pass over it.
         if !m.tractions.is_empty() || m.impactor.is_some() {
-            self.f_ext.iter_mut().for_each(|x| *x = [0.0; 2]);
+            self.state.f_ext.iter_mut().for_each(|x| *x = [0.0; 2]);
         }
         for load in &m.tractions {
-            let r = ramp(self.time, load.ramp);
+            let r = ramp(self.state.time, load.ramp);
             for &(i, f) in &load.force {
-                self.f_ext[i as usize][0] += r * f[0];
-                self.f_ext[i as usize][1] += r * f[1];
+                self.state.f_ext[i as usize][0] += r * f[0];
+                self.state.f_ext[i as usize][1] += r * f[1];
             }
         }
-        if let (Some(imp), Some(state)) = (&m.impactor, self.impactor.as_mut()) {
-            imp.contact(&self.u, &m.particles, state, &mut self.f_ext);
+        if let (Some(imp), Some(state)) = (&m.impactor, self.state.impactor.as_mut()) {
+            imp.contact(&self.state.u, &m.particles, state, &mut self.state.f_ext);
         }
         Ok(())
     }
@@ -606,30 +547,30 @@ impl Explicit {
     /// Advances one step; on failure the state of the previous step is in
     /// `u_prev` (time `time − dt_prev()`).
     pub fn step(&mut self) -> Result<(), NumericalFailure> {
-        let n = self.step;
+        let n = self.state.step;
         if let Some(a) = self.adaptive {
             self.adapt(a)?;
         }
         // ½(Δt^{n−½} + Δt^{n+½}) (exactly Δt for a fixed step); ½Δt at n = 0.
         let dtn = if n == 0 {
-            0.5 * self.dt
+            0.5 * self.state.dt
         } else {
-            0.5 * (self.dt_prev + self.dt)
+            0.5 * (self.state.dt_prev + self.state.dt)
         };
         // With unequal steps (adaptive), vⁿ interpolates linearly between
         // the half steps: (Δt^{n+½} v^{n−½} + Δt^{n−½} v^{n+½})/(Δt^{n−½} +
         // Δt^{n+½}); with equal ones this is the plain average.
-        let w = vn_weights(n, self.dt_prev, self.dt);
+        let w = vn_weights(n, self.state.dt_prev, self.state.dt);
         // a = M⁻¹ (f_ext − f_int); v_now keeps v^{n−½} for the average; v
         // becomes v* = v^{n−½} + Δt a. With a lumped mass this is one
         // parallel pass (element-wise, so independent of the thread count).
         match &self.model.mass {
             Mass::Lumped { m } => (
-                self.acc.par_chunks_mut(CHUNK),
-                self.v.par_chunks_mut(CHUNK),
-                self.v_now.par_chunks_mut(CHUNK),
-                self.f_ext.par_chunks(CHUNK),
-                self.f_int.par_chunks(CHUNK),
+                self.ws.acc.par_chunks_mut(CHUNK),
+                self.state.v.par_chunks_mut(CHUNK),
+                self.state.v_now.par_chunks_mut(CHUNK),
+                self.state.f_ext.par_chunks(CHUNK),
+                self.state.f_int.par_chunks(CHUNK),
                 m.par_chunks(CHUNK),
             )
                 .into_par_iter()
@@ -644,12 +585,18 @@ impl Explicit {
                     }
                 }),
             Mass::Consistent { .. } => {
-                for ((a, fe), fi) in self.acc.iter_mut().zip(&self.f_ext).zip(&self.f_int) {
+                for ((a, fe), fi) in self
+                    .ws
+                    .acc
+                    .iter_mut()
+                    .zip(&self.state.f_ext)
+                    .zip(&self.state.f_int)
+                {
                     *a = [fe[0] - fi[0], fe[1] - fi[1]];
                 }
-                self.model.mass.solve_in_place(&mut self.acc);
-                self.v_now.copy_from_slice(&self.v);
-                for (v, a) in self.v.iter_mut().zip(&self.acc) {
+                self.model.mass.solve_in_place(&mut self.ws.acc);
+                self.state.v_now.copy_from_slice(&self.state.v);
+                for (v, a) in self.state.v.iter_mut().zip(&self.ws.acc) {
                     v[0] += dtn * a[0];
                     v[1] += dtn * a[1];
                 }
@@ -666,24 +613,27 @@ impl Explicit {
                 }
                 let j = set.particles[c];
                 let fu = [
-                    self.f_ext[j][0] - self.f_int[j][0],
-                    self.f_ext[j][1] - self.f_int[j][1],
+                    self.state.f_ext[j][0] - self.state.f_int[j][0],
+                    self.state.f_ext[j][1] - self.state.f_int[j][1],
                 ];
-                let fq = [-self.crack_state.f[c][0], -self.crack_state.f[c][1]];
+                let fq = [
+                    -self.state.crack_state.f[c][0],
+                    -self.state.crack_state.f[c][1],
+                ];
                 let (au, _) = pair_accelerations(m[j], set.mass[c], d, fu, fq);
-                self.acc[j] = au;
-                self.v[j] = [
-                    self.v_now[j][0] + dtn * au[0],
-                    self.v_now[j][1] + dtn * au[1],
+                self.ws.acc[j] = au;
+                self.state.v[j] = [
+                    self.state.v_now[j][0] + dtn * au[0],
+                    self.state.v_now[j][1] + dtn * au[1],
                 ];
             }
         }
-        let t_half = self.time + 0.5 * self.dt;
+        let t_half = self.state.time + 0.5 * self.state.dt;
         self.model.constraints.project(
-            &mut self.v,
+            &mut self.state.v,
             t_half,
             &mut self.model.mass,
-            &mut self.impulse,
+            &mut self.ws.impulse,
         );
         // The enriched unknowns: lumped mass, no external force, no
         // constraint (cracks stay away from constrained edges).
@@ -691,7 +641,7 @@ impl Explicit {
         if let Some(set) = &self.model.cracks {
             let law = self.model.growth.as_ref().and_then(|g| g.law.as_ref());
             let cut = self.model.growth.as_ref().is_some_and(|g| g.cut);
-            let cs = &mut self.crack_state;
+            let cs = &mut self.state.crack_state;
             let lumped_u = match &self.model.mass {
                 Mass::Lumped { m } => Some(m.as_slice()),
                 Mass::Consistent { .. } => None,
@@ -714,8 +664,8 @@ impl Explicit {
                     [fq[0] / mq, fq[1] / mq]
                 } else {
                     let fu = [
-                        self.f_ext[j][0] - self.f_int[j][0],
-                        self.f_ext[j][1] - self.f_int[j][1],
+                        self.state.f_ext[j][0] - self.state.f_int[j][0],
+                        self.state.f_ext[j][1] - self.state.f_int[j][1],
                     ];
                     pair_accelerations(mu, mq, d, fu, fq).1
                 };
@@ -727,11 +677,11 @@ impl Explicit {
                 let n = set.normal[c];
                 let t = [-n[1], n[0]];
                 let p = [
-                    cs.q[c][0] + self.dt * cs.v[c][0],
-                    cs.q[c][1] + self.dt * cs.v[c][1],
+                    cs.q[c][0] + self.state.dt * cs.v[c][0],
+                    cs.q[c][1] + self.state.dt * cs.v[c][1],
                 ];
                 let (pn, pt) = (p[0] * n[0] + p[1] * n[1], p[0] * t[0] + p[1] * t[1]);
-                let cc = 2.0 * set.length[c] * self.dt * dtn / m;
+                let cc = 2.0 * set.length[c] * self.state.dt * dtn / m;
                 let dh = cs.delta_h[c];
                 // Grown mode-I particles that cut the shape functions separate
                 // their faces through visibility: 2q is then not the opening,
@@ -747,8 +697,8 @@ impl Explicit {
                     let q_new = [qn * n[0] + qt * t[0], qn * n[1] + qt * t[1]];
                     let v_free = cs.v[c];
                     cs.v[c] = [
-                        (q_new[0] - cs.q[c][0]) / self.dt,
-                        (q_new[1] - cs.q[c][1]) / self.dt,
+                        (q_new[0] - cs.q[c][0]) / self.state.dt,
+                        (q_new[1] - cs.q[c][1]) / self.state.dt,
                     ];
                     // Work done against the faces: −impulse · v̄ (the
                     // impulse m (v − v_free) acts over the step).
@@ -757,16 +707,16 @@ impl Explicit {
                         * ((cs.v[c][0] - v_free[0]) * vbar[0] + (cs.v[c][1] - v_free[1]) * vbar[1]);
                     if d != 0.0 {
                         for (k, vf) in v_free.iter().enumerate() {
-                            self.v[j][k] -= d / mu * (cs.v[c][k] - vf);
+                            self.state.v[j][k] -= d / mu * (cs.v[c][k] - vf);
                         }
                     }
                 }
                 cs.v_now[c] = [mid(w, v_old[0], cs.v[c][0]), mid(w, v_old[1], cs.v[c][1])];
             }
         }
-        self.energies.cohesive += cohesive_work;
+        self.state.energies.cohesive += cohesive_work;
         // The impactor: M s̈ = contact force, the same central differences.
-        if let (Some(imp), Some(st)) = (&self.model.impactor, self.impactor.as_mut()) {
+        if let (Some(imp), Some(st)) = (&self.model.impactor, self.state.impactor.as_mut()) {
             let v_old = st.v;
             st.v += dtn * st.force / imp.mass;
             st.v_now = mid(w, v_old, st.v);
@@ -782,15 +732,15 @@ impl Explicit {
             Mass::Consistent { .. } => None,
         };
         (
-            self.v_now.par_chunks_mut(CHUNK),
-            self.v.par_chunks(CHUNK),
-            self.u.par_chunks(CHUNK),
-            self.u_prev.par_chunks(CHUNK),
-            self.f_int.par_chunks(CHUNK),
-            self.f_int_prev.par_chunks(CHUNK),
-            self.f_ext.par_chunks(CHUNK),
-            self.f_ext_prev.par_chunks(CHUNK),
-            self.partials.par_iter_mut(),
+            self.state.v_now.par_chunks_mut(CHUNK),
+            self.state.v.par_chunks(CHUNK),
+            self.state.u.par_chunks(CHUNK),
+            self.state.u_prev.par_chunks(CHUNK),
+            self.state.f_int.par_chunks(CHUNK),
+            self.state.f_int_prev.par_chunks(CHUNK),
+            self.state.f_ext.par_chunks(CHUNK),
+            self.state.f_ext_prev.par_chunks(CHUNK),
+            self.ws.partials.par_iter_mut(),
         )
             .into_par_iter()
             .enumerate()
@@ -808,6 +758,7 @@ impl Explicit {
                 *part = s;
             });
         let sums = self
+            .ws
             .partials
             .iter()
             .fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
@@ -819,35 +770,36 @@ impl Explicit {
             .touched()
             .iter()
             .map(|&i| {
-                let (c, v) = (self.impulse[i as usize], self.v_now[i as usize]);
+                let (c, v) = (self.ws.impulse[i as usize], self.state.v_now[i as usize]);
                 c[0] * v[0] + c[1] * v[1]
             })
             .sum();
         if n > 0 {
             let mut wi = sums[0];
             let we = sums[1];
-            let cs = &self.crack_state;
+            let cs = &self.state.crack_state;
             for c in 0..cs.q.len() {
                 let dq = [cs.q[c][0] - cs.q_prev[c][0], cs.q[c][1] - cs.q_prev[c][1]];
                 wi +=
                     dq[0] * (cs.f_prev[c][0] + cs.f[c][0]) + dq[1] * (cs.f_prev[c][1] + cs.f[c][1]);
             }
-            self.energies.internal += 0.5 * wi;
-            self.traction_work += 0.5 * we;
-            self.energies.external = self.traction_work + self.reaction_work + 0.5 * reaction_work;
+            self.state.energies.internal += 0.5 * wi;
+            self.state.traction_work += 0.5 * we;
+            self.state.energies.external =
+                self.state.traction_work + self.state.reaction_work + 0.5 * reaction_work;
             let kinetic = match lumped {
                 Some(_) => 0.5 * sums[2],
                 None => self
                     .model
                     .mass
-                    .kinetic_energy(&self.v_now, &mut self.scratch),
+                    .kinetic_energy(&self.state.v_now, &mut self.ws.scratch),
             };
-            self.energies.kinetic = kinetic
+            self.state.energies.kinetic = kinetic
                 + self.model.cracks.as_ref().map_or(0.0, |set| {
                     0.5 * set
                         .mass
                         .iter()
-                        .zip(&self.crack_state.v_now)
+                        .zip(&self.state.crack_state.v_now)
                         .map(|(m, v)| m * (v[0] * v[0] + v[1] * v[1]))
                         .sum::<f64>()
                         + match lumped {
@@ -856,26 +808,26 @@ impl Explicit {
                                 .coupling
                                 .iter()
                                 .zip(&set.particles)
-                                .zip(&self.crack_state.v_now)
+                                .zip(&self.state.crack_state.v_now)
                                 .map(|((d, &j), vq)| {
-                                    let vu = self.v_now[j];
+                                    let vu = self.state.v_now[j];
                                     2.0 * d * (vu[0] * vq[0] + vu[1] * vq[1])
                                 })
                                 .sum::<f64>(),
                             None => 0.0,
                         }
                 });
-            self.energies.time = self.time;
+            self.state.energies.time = self.state.time;
             self.check_energy()?;
         }
-        self.reaction_work += reaction_work;
-        std::mem::swap(&mut self.f_ext_prev, &mut self.f_ext);
-        std::mem::swap(&mut self.f_int_prev, &mut self.f_int);
-        let dt = self.dt;
+        self.state.reaction_work += reaction_work;
+        std::mem::swap(&mut self.state.f_ext_prev, &mut self.state.f_ext);
+        std::mem::swap(&mut self.state.f_int_prev, &mut self.state.f_int);
+        let dt = self.state.dt;
         (
-            self.u.par_chunks_mut(CHUNK),
-            self.u_prev.par_chunks_mut(CHUNK),
-            self.v.par_chunks(CHUNK),
+            self.state.u.par_chunks_mut(CHUNK),
+            self.state.u_prev.par_chunks_mut(CHUNK),
+            self.state.v.par_chunks(CHUNK),
         )
             .into_par_iter()
             .for_each(|(u, up, v)| {
@@ -886,32 +838,32 @@ impl Explicit {
                 }
             });
         {
-            let cs = &mut self.crack_state;
+            let cs = &mut self.state.crack_state;
             std::mem::swap(&mut cs.f_prev, &mut cs.f);
             cs.q_prev.copy_from_slice(&cs.q);
             for (q, v) in cs.q.iter_mut().zip(&cs.v) {
-                q[0] += self.dt * v[0];
-                q[1] += self.dt * v[1];
+                q[0] += self.state.dt * v[0];
+                q[1] += self.state.dt * v[1];
             }
         }
-        if let Some(st) = self.impactor.as_mut() {
-            st.s += self.dt * st.v;
+        if let Some(st) = self.state.impactor.as_mut() {
+            st.s += self.state.dt * st.v;
         }
-        self.time += self.dt;
-        self.dt_prev = self.dt;
-        self.step += 1;
+        self.state.time += self.state.dt;
+        self.state.dt_prev = self.state.dt;
+        self.state.step += 1;
         self.forces()?;
         if let Some(every) = self.model.growth.as_ref().map(|g| g.every) {
-            if self.step.is_multiple_of(every) {
+            if self.state.step.is_multiple_of(every) {
                 self.grow_cracks()?;
             }
         }
         let every = self.model.stability_every;
-        if every > 0 && self.step.is_multiple_of(every) {
+        if every > 0 && self.state.step.is_multiple_of(every) {
             self.check_stability()?;
         }
         self.heat()?;
-        std::mem::swap(&mut self.hist_old, &mut self.hist_new);
+        std::mem::swap(&mut self.state.hist_old, &mut self.state.hist_new);
         Ok(())
     }
 
@@ -923,7 +875,7 @@ impl Explicit {
     /// Δt^{n−½}: the step of the last displacement update (the state in
     /// `u_prev` is at `time − dt_prev()` after a failure).
     pub fn dt_prev(&self) -> f64 {
-        self.dt_prev
+        self.state.dt_prev
     }
 
     /// True when the step is adaptive.
@@ -935,30 +887,31 @@ impl Explicit {
     /// exact in any order, so the step does not depend on the thread count).
     fn adapt(&mut self, a: AdaptiveStep) -> Result<(), NumericalFailure> {
         let smin = self
+            .state
             .points
             .f
             .par_iter()
             .with_min_len(CHUNK)
             .map(min_stretch)
             .reduce(|| 1.0, f64::min);
-        self.min_stretch = self.min_stretch.min(smin);
-        self.dt_control = self.dt_control.min(a.safety * a.dt_critical * smin);
-        let ratio = self.dt_control / (a.safety * a.dt_critical);
+        self.state.min_stretch = self.state.min_stretch.min(smin);
+        self.state.dt_control = self.state.dt_control.min(a.safety * a.dt_critical * smin);
+        let ratio = self.state.dt_control / (a.safety * a.dt_critical);
         if ratio.is_nan() || ratio < MIN_STEP_RATIO {
             return Err(NumericalFailure {
-                step: self.step,
-                time: self.time,
+                step: self.state.step,
+                time: self.state.time,
                 cause: FailureCause::StepCollapse {
                     ratio,
-                    min_stretch: self.min_stretch,
+                    min_stretch: self.state.min_stretch,
                 },
             });
         }
-        let rest = a.end - self.time;
-        self.dt = if rest > 0.0 && rest < self.dt_control {
+        let rest = a.end - self.state.time;
+        self.state.dt = if rest > 0.0 && rest < self.state.dt_control {
             rest
         } else {
-            self.dt_control
+            self.state.dt_control
         };
         Ok(())
     }
@@ -975,9 +928,10 @@ impl Explicit {
         let hl = m.material.history_len();
         let temps = self.thermal.point_temperatures();
         let np = m.rule.len();
-        self.stability.resize(np, 0.0);
-        let (f, hist_old, dt) = (&self.points.f, &self.hist_old, self.dt);
+        self.state.stability.resize(np, 0.0);
+        let (f, hist_old, dt) = (&self.state.points.f, &self.state.hist_old, self.state.dt);
         let failure = self
+            .state
             .stability
             .par_iter_mut()
             .enumerate()
@@ -998,14 +952,14 @@ impl Explicit {
             });
         if let Err(p) = failure {
             return Err(NumericalFailure {
-                step: self.step,
-                time: self.time,
+                step: self.state.step,
+                time: self.state.time,
                 cause: FailureCause::Material(p),
             });
         }
-        self.unstable_points = self.stability.iter().filter(|&&x| x <= 0.0).count();
-        if self.unstable_points > 0 && self.first_unstable.is_none() {
-            self.first_unstable = Some(self.time);
+        self.state.unstable_points = self.state.stability.iter().filter(|&&x| x <= 0.0).count();
+        if self.state.unstable_points > 0 && self.state.first_unstable.is_none() {
+            self.state.first_unstable = Some(self.state.time);
         }
         Ok(())
     }
@@ -1014,7 +968,8 @@ impl Explicit {
     fn heat(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
         if m.material.dissipates() {
-            self.plastic_work += self
+            self.state.plastic_work += self
+                .state
                 .points
                 .out
                 .iter()
@@ -1023,10 +978,15 @@ impl Explicit {
                 .sum::<f64>();
         }
         self.thermal
-            .after_step(&m.rule, &m.transpose, &self.points.out, self.time)
+            .after_step(
+                &m.rule,
+                &m.transpose,
+                &self.state.points.out,
+                self.state.time,
+            )
             .map_err(|e| NumericalFailure {
-                step: self.step,
-                time: self.time,
+                step: self.state.step,
+                time: self.state.time,
                 cause: FailureCause::Heat(e),
             })
     }
@@ -1035,19 +995,19 @@ impl Explicit {
     pub fn sync_heat(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
         self.thermal
-            .sync(&m.rule, &m.transpose, self.time)
+            .sync(&m.rule, &m.transpose, self.state.time)
             .map_err(|e| NumericalFailure {
-                step: self.step,
-                time: self.time,
+                step: self.state.step,
+                time: self.state.time,
                 cause: FailureCause::Heat(e),
             })
     }
 
     fn check_energy(&mut self) -> Result<(), NumericalFailure> {
-        let e = &self.energies;
+        let e = &self.state.energies;
         let fail = |cause| NumericalFailure {
-            step: self.step,
-            time: self.time,
+            step: self.state.step,
+            time: self.state.time,
             cause,
         };
         if !(e.kinetic.is_finite() && e.internal.is_finite() && e.external.is_finite()) {
@@ -1058,9 +1018,9 @@ impl Explicit {
         // exponentially past it. Only an excess counts: averaging the
         // half-step velocities makes Kⁿ under-estimate the energy of
         // high-frequency content, so a stable run shows a deficit early on.
-        self.energy_scale = self.energy_scale.max(e.initial + e.external.abs());
-        if self.energy_scale > 0.0 {
-            let rel = e.balance() / self.energy_scale;
+        self.state.energy_scale = self.state.energy_scale.max(e.initial + e.external.abs());
+        if self.state.energy_scale > 0.0 {
+            let rel = e.balance() / self.state.energy_scale;
             // Start-up: a load applied within a step or two (a velocity
             // step, `ramp_time` = 0 or below Δt) excites the highest modes,
             // where the half-step average misstates the kinetic energy: the
@@ -1070,16 +1030,16 @@ impl Explicit {
             // plate at safety 0.8). An unstable mode instead grows by a
             // factor per step. So the first STARTUP_STEPS steps are held
             // to STARTUP_FACTOR × the tolerance.
-            let tolerance = if self.step <= STARTUP_STEPS {
-                STARTUP_FACTOR * self.energy_tolerance
+            let tolerance = if self.state.step <= STARTUP_STEPS {
+                STARTUP_FACTOR * self.state.energy_tolerance
             } else {
-                self.energy_tolerance
+                self.state.energy_tolerance
             };
             if rel > tolerance {
                 return Err(fail(FailureCause::EnergyBlowUp {
                     relative_error: rel,
                     tolerance,
-                    startup: self.step <= STARTUP_STEPS,
+                    startup: self.state.step <= STARTUP_STEPS,
                 }));
             }
         }
@@ -1088,107 +1048,125 @@ impl Explicit {
 
     /// The committed history at the integration points (state at tⁿ).
     pub fn history(&self) -> &[f64] {
-        &self.hist_old
+        &self.state.hist_old
     }
 
     /// Largest energy seen (the scale of the balance check).
     pub fn energy_scale(&self) -> f64 {
-        self.energy_scale
+        self.state.energy_scale
     }
 }
 
 impl Explicit {
-    /// Appends the complete solver state to a checkpoint payload.
-    pub fn save(&self, w: &mut crate::checkpoint::Writer) {
-        w.u64(self.step as u64);
-        w.f64(self.time);
-        w.f64(self.dt);
-        let e = &self.energies;
-        for x in [e.time, e.kinetic, e.internal, e.external, e.initial] {
-            w.f64(x);
-        }
-        for x in [
-            self.traction_work,
-            self.reaction_work,
-            self.energy_scale,
-            self.energy_tolerance,
-        ] {
-            w.f64(x);
-        }
-        for v in [
-            &self.u,
-            &self.v,
-            &self.v_now,
-            &self.u_prev,
-            &self.f_int,
-            &self.f_int_prev,
-            &self.f_ext,
-            &self.f_ext_prev,
-        ] {
-            w.vec2s(v);
-        }
-        w.points(&self.points.out, &self.points.f);
-        w.f64s(&self.hist_old);
-        w.f64s(&self.hist_new);
-        // Format 2: the plastic work and the adiabatic temperatures.
-        w.f64(self.plastic_work);
-        // Format 3: the adaptive step's smallest stretch so far.
-        w.f64(self.min_stretch);
-        match &self.thermal {
-            Thermal::Adiabatic(a) => w.f64s(&a.points),
-            _ => w.f64s(&[]),
+    /// What crack growth changed in the model: the crack set, and the
+    /// shape values when any row was rebuilt (a copy: the checkpoint's).
+    pub fn model_state(&self) -> ModelState {
+        let m = &self.model;
+        ModelState {
+            cracks: m.cracks.clone(),
+            shapes: (self.state.rebuilt.rows > 0 || self.state.rebuilt.dropped > 0).then(|| {
+                ShapeValues {
+                    rule_n: m.rule.shapes.n.clone(),
+                    rule_grad: m.rule.shapes.grad.clone(),
+                    nodal_n: m.nodal.n.clone(),
+                    nodal_grad: m.nodal.grad.clone(),
+                }
+            }),
         }
     }
 
-    /// Restores the state written by [`Explicit::save`] into a solver built
-    /// for the same model (lengths are checked).
+    /// The adiabatic temperatures T_g (None: no adiabatic heat).
+    pub fn heat_state(&self) -> Option<Vec<f64>> {
+        match &self.thermal {
+            Thermal::Adiabatic(a) => Some(a.points.clone()),
+            _ => None,
+        }
+    }
+
+    /// Puts a checkpoint's state into a solver built for the same problem:
+    /// the run state, what growth changed in the model (the crack set, the
+    /// rebuilt shape values, then the transpose table's weighted gradients
+    /// from them) and the adiabatic temperatures. Every length is checked
+    /// against the model first, so a mismatch changes nothing and says
+    /// which array differs.
     pub fn restore(
         &mut self,
-        r: &mut crate::checkpoint::Reader,
-    ) -> Result<(), crate::checkpoint::CheckpointError> {
-        let n = self.u.len();
-        self.step = r.u64()? as usize;
-        self.time = r.f64()?;
-        self.dt = r.f64()?;
-        self.dt_prev = self.dt;
-        self.dt_control = self.dt;
-        self.energies = Energies {
-            time: r.f64()?,
-            kinetic: r.f64()?,
-            internal: r.f64()?,
-            external: r.f64()?,
-            initial: r.f64()?,
-            cohesive: 0.0,
-        };
-        self.traction_work = r.f64()?;
-        self.reaction_work = r.f64()?;
-        self.energy_scale = r.f64()?;
-        self.energy_tolerance = r.f64()?;
-        self.u = r.vec2s(n, "u")?;
-        self.v = r.vec2s(n, "v")?;
-        self.v_now = r.vec2s(n, "v_now")?;
-        self.u_prev = r.vec2s(n, "u_prev")?;
-        self.f_int = r.vec2s(n, "f_int")?;
-        self.f_int_prev = r.vec2s(n, "f_int_prev")?;
-        self.f_ext = r.vec2s(n, "f_ext")?;
-        self.f_ext_prev = r.vec2s(n, "f_ext_prev")?;
-        let np = self.model.rule.len();
-        let (out, f) = r.points(np)?;
-        self.points.out = out;
-        self.points.f = f;
-        let hl = self.hist_old.len();
-        self.hist_old = r.f64s(hl, "history")?;
-        self.hist_new = r.f64s(hl, "history (new)")?;
-        self.plastic_work = r.f64()?;
-        self.min_stretch = r.f64()?;
+        state: State,
+        model: ModelState,
+        heat: Option<Vec<f64>>,
+    ) -> Result<(), String> {
+        let m = &self.model;
+        let n = m.n();
+        let np = m.rule.len();
+        let hl = m.material.history_len() * np;
+        let nc = model.cracks.as_ref().map_or(0, |c| c.len());
+        let checks = [
+            ("u", state.u.len(), n),
+            ("v", state.v.len(), n),
+            ("v_now", state.v_now.len(), n),
+            ("u_prev", state.u_prev.len(), n),
+            ("f_int", state.f_int.len(), n),
+            ("f_int_prev", state.f_int_prev.len(), n),
+            ("f_ext", state.f_ext.len(), n),
+            ("f_ext_prev", state.f_ext_prev.len(), n),
+            ("integration points", state.points.out.len(), np),
+            ("deformation gradients", state.points.f.len(), np),
+            ("history", state.hist_old.len(), hl),
+            ("history (new)", state.hist_new.len(), hl),
+            ("enriched unknowns", state.crack_state.q.len(), nc),
+            (
+                "initiation sites",
+                state.site_used.len(),
+                self.state.site_used.len(),
+            ),
+        ];
+        for (what, got, want) in checks {
+            if got != want {
+                return Err(format!(
+                    "{what} has {got} entries, the model {want}: a different discretisation"
+                ));
+            }
+        }
+        if model.cracks.is_some() != m.cracks.is_some() {
+            return Err("the checkpoint's crack set does not match the scene's".into());
+        }
+        if state.impactor.is_some() != m.impactor.is_some() {
+            return Err("the checkpoint's impactor does not match the scene's".into());
+        }
         let nt = match &self.thermal {
-            Thermal::Adiabatic(a) => a.points.len(),
-            _ => 0,
+            Thermal::Adiabatic(a) => Some(a.points.len()),
+            _ => None,
         };
-        let t = r.f64s(nt, "temperatures")?;
-        if let Thermal::Adiabatic(a) = &mut self.thermal {
+        if heat.as_ref().map(Vec::len) != nt {
+            return Err("the checkpoint's temperatures do not match the scene's heat".into());
+        }
+        if let Some(v) = &model.shapes {
+            if v.rule_n.len() != m.rule.shapes.n.len()
+                || v.rule_grad.len() != m.rule.shapes.grad.len()
+                || v.nodal_n.len() != m.nodal.n.len()
+                || v.nodal_grad.len() != m.nodal.grad.len()
+            {
+                return Err(
+                    "the checkpoint's shape tables have other sizes than the scene's".into(),
+                );
+            }
+        }
+        self.state = state;
+        let m = &mut self.model;
+        m.cracks = model.cracks;
+        if let Some(v) = model.shapes {
+            m.rule.shapes.n = v.rule_n;
+            m.rule.shapes.grad = v.rule_grad;
+            m.nodal.n = v.nodal_n;
+            m.nodal.grad = v.nodal_grad;
+            let all: Vec<usize> = (0..np).collect();
+            m.transpose.refresh(&m.rule, &all);
+        }
+        if let (Thermal::Adiabatic(a), Some(t)) = (&mut self.thermal, heat) {
             a.points = t;
         }
+        // The mask of enriched points is rebuilt at the next force evaluation.
+        self.ws.enriched_points = (Vec::new(), 0);
         Ok(())
     }
 }

@@ -52,17 +52,20 @@ impl Explicit {
         let scale = mu * (l + 2.0 * mu);
         let hl = m.material.history_len();
         let input = crate::material::PointInput {
-            f: self.points.f[g],
-            dt: self.dt,
+            f: self.state.points.f[g],
+            dt: self.state.dt,
             temperature: self.thermal.point_temperatures().map(|t| t[g]),
         };
         let a = crate::material::with_history_scratch(hl, |scratch| {
-            m.material
-                .stability_tangent(&input, &self.hist_old[g * hl..(g + 1) * hl], scratch)
+            m.material.stability_tangent(
+                &input,
+                &self.state.hist_old[g * hl..(g + 1) * hl],
+                scratch,
+            )
         })
         .map_err(|error| NumericalFailure {
-            step: self.step,
-            time: self.time,
+            step: self.state.step,
+            time: self.state.time,
             cause: FailureCause::Material(PointFailure::new(&m.rule, g, error)),
         })?;
         let st = crate::fracture::stability_towards(&a, gs.threshold * scale, reference);
@@ -97,8 +100,8 @@ impl Explicit {
                 return;
             }
             let v = m.transpose.lumped_average(&m.rule, k, |g| {
-                let s = self.points.out[g].cauchy;
-                let f = self.points.f[g];
+                let s = self.state.points.out[g].cauchy;
+                let f = self.state.points.f[g];
                 [s[0], 0.5 * (s[1] + s[2]), s[3], f[0], f[1], f[2], f[3]]
             });
             if let Some(v) = v {
@@ -137,7 +140,7 @@ impl Explicit {
             return Ok(());
         };
         let mut fronts = Vec::new();
-        for (c, crack) in self.grown.iter().enumerate() {
+        for (c, crack) in self.state.grown.iter().enumerate() {
             let last = m.particles[*crack.particles.last().expect("a crack has a particle")];
             fronts.push(Front {
                 point: crack.tip,
@@ -146,7 +149,7 @@ impl Explicit {
             });
         }
         for (s, site) in gs.sites.iter().enumerate() {
-            if !self.site_used[s] {
+            if !self.state.site_used[s] {
                 fronts.push(Front {
                     point: site.point,
                     crack: None,
@@ -167,7 +170,7 @@ impl Explicit {
                 // With band enrichment a particle ahead of the tip may be
                 // enriched already; only the path's own particles are out.
                 let taken = if gs.band {
-                    self.grown.iter().any(|c| c.particles.contains(&i))
+                    self.state.grown.iter().any(|c| c.particles.contains(&i))
                 } else {
                     set.crack_of[i] != u32::MAX
                 };
@@ -251,9 +254,9 @@ impl Explicit {
             let crack_index = match (front.crack, front.site) {
                 (Some((ci, _, _)), _) => ci,
                 (None, Some(s)) => {
-                    self.site_used[s] = true;
+                    self.state.site_used[s] = true;
                     let site = gs.sites[s];
-                    self.grown.push(Crack {
+                    self.state.grown.push(Crack {
                         site: s,
                         origin: site.point,
                         axis: site.axis,
@@ -261,23 +264,25 @@ impl Explicit {
                         tip: site.point,
                         direction: t,
                         length: 0.0,
-                        initiated: self.time,
+                        initiated: self.state.time,
                         mode: c.mode,
                         modes: [0, 0],
                         history: Vec::new(),
                         max_speed: 0.0,
                     });
-                    self.grown.len() - 1
+                    self.state.grown.len() - 1
                 }
                 _ => continue,
             };
             let mass = lumped_mass(&self.model, c.particle);
             // The piece of the crack path this particle adds: from the
             // crack's last cracked particle (or its notch tip) to X.
-            let prev = self.grown[crack_index]
+            let prev = self.state.grown[crack_index]
                 .particles
                 .last()
-                .map_or(self.grown[crack_index].origin, |&j| self.model.particles[j]);
+                .map_or(self.state.grown[crack_index].origin, |&j| {
+                    self.model.particles[j]
+                });
             // Only opening (mode I) particles cut: a shear band's faces stay
             // pressed together, and without contact on q they would
             // interpenetrate (the 50 m/s Kalthoff run blows up).
@@ -287,9 +292,9 @@ impl Explicit {
                 // Band enrichment: the particle is a vertex of the crack
                 // path; the particles whose supports the path now crosses
                 // are enriched (`enrich_band`), none is cut.
-                let crack = &mut self.grown[crack_index];
+                let crack = &mut self.state.grown[crack_index];
                 crack.modes[if c.mode == Mode::I { 0 } else { 1 }] += 1;
-                crack.grow(c.particle, x, t, h, self.time, gs.speed_window);
+                crack.grow(c.particle, x, t, h, self.state.time, gs.speed_window);
                 self.enrich_band(crack_index, c.mode);
                 continue;
             }
@@ -300,7 +305,7 @@ impl Explicit {
                 mass,
                 crack_index as u32,
                 c.mode,
-                self.time,
+                self.state.time,
                 cuts.then_some(obstacle),
                 crate::fracture::cracks::Own {
                     path: Vec::new(),
@@ -313,7 +318,7 @@ impl Explicit {
             // The new unknown starts at q = 0 (so the rebuild's energy check
             // sees the enrichment as it is); its force is taken with the
             // rebuilt rows.
-            self.crack_state.push([0.0; 2]);
+            self.state.crack_state.push([0.0; 2]);
             if cuts {
                 self.rebuild_shapes(&obstacle);
             }
@@ -322,15 +327,15 @@ impl Explicit {
             let f = crate::physics::momentum::enriched_force(
                 &self.model.rule,
                 &self.model.transpose,
-                &self.points.out,
+                &self.state.points.out,
                 set,
                 ci,
                 &self.model.particles,
             );
-            self.crack_state.f[ci] = f;
-            let crack = &mut self.grown[crack_index];
+            self.state.crack_state.f[ci] = f;
+            let crack = &mut self.state.grown[crack_index];
             crack.modes[if c.mode == Mode::I { 0 } else { 1 }] += 1;
-            crack.grow(c.particle, x, t, h, self.time, gs.speed_window);
+            crack.grow(c.particle, x, t, h, self.state.time, gs.speed_window);
         }
         Ok(())
     }
@@ -366,7 +371,7 @@ impl Explicit {
         let m = &self.model;
         let h = m.spacing;
         let rho = m.mls.rho;
-        let crack = &self.grown[ci];
+        let crack = &self.state.grown[ci];
         let t = crack.direction;
         let reach = 2.0 * rho * std::f64::consts::SQRT_2;
         // The path: the notch axis behind the apex, the apex, the crack's
@@ -476,14 +481,14 @@ impl Explicit {
         for (i, normal, own) in owns {
             let mass = lumped_mass(&self.model, i);
             let set = self.model.cracks.as_mut().expect("growth has a crack set");
-            set.push(i, normal, mass, ci as u32, mode, self.time, None, own);
-            self.crack_state.push([0.0; 2]);
+            set.push(i, normal, mass, ci as u32, mode, self.state.time, None, own);
+            self.state.crack_state.push([0.0; 2]);
             let set = self.model.cracks.as_ref().expect("growth has a crack set");
             let c = set.len() - 1;
-            self.crack_state.f[c] = crate::physics::momentum::enriched_force(
+            self.state.crack_state.f[c] = crate::physics::momentum::enriched_force(
                 &self.model.rule,
                 &self.model.transpose,
-                &self.points.out,
+                &self.state.points.out,
                 set,
                 c,
                 &self.model.particles,
@@ -517,7 +522,7 @@ impl Explicit {
             None => &crate::discretization::Unobstructed,
         };
         let vis = crate::fracture::CrackVisibility::new(body, set, &m.particles);
-        let (rows, buf) = &mut self.rebuild;
+        let (rows, buf) = &mut self.ws.rebuild;
         // The points within reach of the obstacle, found through the
         // particle grid and the transpose table (not a scan over every
         // point): such a point's row holds a particle within ρ√2 of it,
@@ -556,7 +561,7 @@ impl Explicit {
         let mu = m.material.lame().1;
         let enrichment = crate::physics::momentum::Enrichment {
             set,
-            q: &self.crack_state.q,
+            q: &self.state.crack_state.q,
             particles: &m.particles,
             points: None,
         };
@@ -566,17 +571,17 @@ impl Explicit {
             if t.range(g).all(|e| t.n[e] == 0.0) {
                 continue;
             }
-            let mut f = crate::physics::momentum::deformation_gradient(t, g, &self.u);
+            let mut f = crate::physics::momentum::deformation_gradient(t, g, &self.state.u);
             enrichment.add_to(t, g, m.rule.points[g], &mut f);
             let input = crate::material::PointInput {
                 f,
-                dt: self.dt,
+                dt: self.state.dt,
                 temperature: self.thermal.point_temperatures().map(|tp| tp[g]),
             };
-            let w_old = self.points.out[g].energy_density;
+            let w_old = self.state.points.out[g].energy_density;
             let keep = crate::material::with_history_scratch(hl, |scratch| {
                 m.material
-                    .update(&input, &self.hist_old[g * hl..(g + 1) * hl], scratch)
+                    .update(&input, &self.state.hist_old[g * hl..(g + 1) * hl], scratch)
             })
             .is_ok_and(|o| o.energy_density <= (1.0 + ENERGY_RISE) * w_old + 1e-12 * mu);
             if !keep {
@@ -599,7 +604,7 @@ impl Explicit {
             buf,
             false,
         );
-        let r = &mut self.rebuilt;
+        let r = &mut self.state.rebuilt;
         r.rows += a.rows + b.rows;
         r.dropped += a.dropped + b.dropped + raised;
     }

@@ -5,6 +5,8 @@ pub mod arkode;
 pub mod central_difference;
 pub mod heat;
 pub mod stable_step;
+pub mod state;
 
 pub use central_difference::{Energies, Explicit, FailureCause, NumericalFailure};
 pub use stable_step::{stable_step, StableStep};
+pub use state::{ModelState, State, Workspace};
