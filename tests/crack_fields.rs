@@ -18,9 +18,10 @@ const TIP: f64 = 0.02;
 
 /// A 40 × 40 mm plate, its top and bottom edges pulled apart at 2 m/s
 /// each (ramped over 1 µs), for 12 µs: the tension waves reach the crack
-/// line at 3.5 µs and load it for two more transits. `crack`: the TOML of
-/// the geometry's notches and the [fracture] section.
-fn plate(notches: &str, fracture: &str) -> Problem {
+/// line at 3.5 µs and load it for two more transits. `notches` and
+/// `fracture`: the TOML of the geometry's notches and the [fracture]
+/// section; `order`: the Gauss order per direction of the cells.
+fn plate(order: usize, notches: &str, fracture: &str) -> Problem {
     let text = format!(
         r#"
 [geometry]
@@ -32,6 +33,7 @@ arrangement = "unstructured"
 seed = 5
 [discretization]
 mass = "lumped"
+gauss_order = {order}
 [material]
 model = "neo_hookean"
 density = 8000.0
@@ -132,13 +134,23 @@ fn beside_the_faces(
 ) -> Vec<(usize, [f64; 2])> {
     let m = &s.model;
     let set = m.cracks.as_ref().expect("a cracked scene");
-    // On the crack: a particle carrying its own segment (its anchor is
-    // itself), or a vertex of a grown path. A band-enriched particle
-    // beside the path is a face particle like any other.
+    // On the crack: a particle carrying its own segment (no band path),
+    // or a vertex of a grown path. A band-enriched particle beside the
+    // path is a face particle like any other.
     let on_crack = |k: usize| {
         let c = set.crack_of[k];
-        (c != u32::MAX && set.anchor[c as usize] == m.particles[k])
+        (c != u32::MAX && set.path[c as usize].is_empty())
             || s.grown.iter().any(|g| g.particles.contains(&k))
+    };
+    // A_J: X_J for a particle's own segment (a pre-cracked particle's
+    // anchor is its foot on the crack, up to h/4 away: the band is kept
+    // about the particles, as it was measured before that change).
+    let centre = |c: usize| {
+        if set.path[c].is_empty() {
+            m.particles[set.particles[c]]
+        } else {
+            set.anchor[c]
+        }
     };
     (0..m.n())
         .filter(|&k| !on_crack(k))
@@ -146,7 +158,7 @@ fn beside_the_faces(
             let xk = m.particles[k];
             let (d, c) = (0..set.len())
                 .map(|c| {
-                    let xj = set.anchor[c];
+                    let xj = centre(c);
                     let n = set.normal[c];
                     let t = [-n[1], n[0]];
                     let half = 0.5 * H;
@@ -157,7 +169,7 @@ fn beside_the_faces(
                     (cpm::fracture::cracks::distance_to_segment(xk, &seg), c)
                 })
                 .min_by(|a, b| a.0.total_cmp(&b.0))?;
-            let xj = set.anchor[c];
+            let xj = centre(c);
             let from_tip = ((xj[0] - tip[0]).powi(2) + (xj[1] - tip[1]).powi(2)).sqrt();
             // A notch tip (the grown crack's origin) concentrates stress
             // like a crack tip: its boundary particles are not crack faces.
@@ -235,31 +247,111 @@ fn check(
     (mean / intact_mean, worst / intact_mean)
 }
 
-/// Rabczuk & Belytschko 2004 (cracking particles, traction-free crack):
-/// a pre-cracked edge crack pulled open carries no normal traction.
-#[test]
-fn pre_cracked_faces_pulled_apart_write_no_normal_stress() {
-    let intact = cpm::verification::run_to_end(&plate("", ""));
+/// The pre-cracked plate at Gauss order `order` beside the intact one:
+/// the checks of [`check`]; returns the mean and largest face stress over
+/// the intact one.
+fn pre_cracked(order: usize) -> (f64, f64) {
+    let name = format!("pre-cracked, gauss_order {order}");
+    let intact = cpm::verification::run_to_end(&plate(order, "", ""));
     let cracked = cpm::verification::run_to_end(&plate(
+        order,
         "",
         &format!("[fracture]\ninitial_cracks = [{{ segment = [[-0.001, {Y_CRACK}], [{TIP}, {Y_CRACK}]] }}]\n"),
     ));
     assert!(
         cracked.crack_state.q.iter().any(|q| q[1].abs() > 0.0),
-        "the crack opens"
+        "{name}: the crack opens"
     );
-    let (mean, worst) = check("pre-cracked", &cracked, &intact, [TIP, Y_CRACK], None);
-    // Free faces: below 5% of the intact stress (the requirement).
-    assert!(
-        mean < 0.05,
-        "pre-cracked: mean {:.2}% of the intact stress",
-        100.0 * mean
+    check(&name, &cracked, &intact, [TIP, Y_CRACK], None)
+}
+
+/// Rabczuk & Belytschko 2004 (cracking particles, traction-free crack):
+/// a pre-cracked edge crack pulled open carries no normal traction, at the
+/// default Gauss order 2 and at order 3. Until 2026-12-18 order 3 left a
+/// mean 57% of the intact stress on the faces (order 4: 56%; order 2:
+/// 2.2%): a pre-cracked particle's step jumped on the line through the
+/// particle, up to h/4 off the crack, so the integration points between
+/// the two lines took the other face's enriched displacement. The cells'
+/// sides lie on the crack line here and order 2's points 0.21 h from them,
+/// so few fell in between (4 point–particle pairs against 69 with order 3);
+/// the step now jumps on the crack (src/fracture/cracks.rs).
+#[test]
+fn pre_cracked_faces_pulled_apart_write_no_normal_stress() {
+    // Both runs first, then the checks (a failure reports both figures).
+    let measured: Vec<_> = [2, 3].map(|o| (o, pre_cracked(o))).into();
+    for (order, (mean, worst)) in measured {
+        // Free faces: below 5% of the intact stress (the requirement) at
+        // either order: a free face is free whatever the quadrature, so the
+        // bound is the requirement's, not a margin over a measured level
+        // (measured 2026-12-18: 1.58% at order 2, 1.79% at 3).
+        assert!(
+            mean < 0.05,
+            "pre-cracked, order {order}: mean {:.2}% of the intact stress",
+            100.0 * mean
+        );
+        // The largest single value within twice that (measured 2.12% /
+        // 2.68%; before the fix 5.2% at order 2).
+        assert!(
+            worst < 0.10,
+            "pre-cracked, order {order}: max {:.2}% of the intact stress",
+            100.0 * worst
+        );
+    }
+}
+
+/// The pre-crack's step jumps where its visibility cuts: at every
+/// integration point within h of the crack, at orders 2, 3 and 4, no
+/// particle that is not cracked contributes from across the crack
+/// (N ≠ 0), and every cracked neighbour's S_J is the point's side of the
+/// crack line. (Before 2026-12-18 the step jumped on the line through
+/// X_J: 4 / 69 / 94 pairs on the wrong side at orders 2 / 3 / 4, with
+/// Σ|N_J| = 0.21 / 23.5 / 33.3 over them.)
+#[test]
+fn pre_crack_steps_jump_on_the_crack_at_every_order() {
+    let crack = format!(
+        "[fracture]\ninitial_cracks = [{{ segment = [[-0.001, {Y_CRACK}], [{TIP}, {Y_CRACK}]] }}]\n"
     );
-    assert!(
-        worst < 0.10,
-        "pre-cracked: max {:.2}% of the intact stress",
-        100.0 * worst
-    );
+    for order in [2, 3, 4] {
+        let (m, _) = cpm::scene::build(&plate(order, "", &crack), false).unwrap();
+        let set = m.cracks.as_ref().expect("a cracked scene");
+        // The segment's normal (d_y, −d_x) for d = (1, 0) is (0, −1).
+        let side = |x: [f64; 2]| if x[1] <= Y_CRACK { 1.0 } else { -1.0 };
+        let (mut points, mut pairs, mut across, mut wrong) = (0, 0, 0, 0);
+        for (g, &x) in m.rule.points.iter().enumerate() {
+            if x[0] > TIP - 2.0 * H || (x[1] - Y_CRACK).abs() > H {
+                continue;
+            }
+            points += 1;
+            for e in m.rule.shapes.range(g) {
+                let j = m.rule.shapes.index[e] as usize;
+                let xj = m.particles[j];
+                if m.rule.shapes.n[e] == 0.0 {
+                    continue;
+                }
+                match set.crack_of[j] {
+                    u32::MAX => across += usize::from(xj[0] < TIP && side(xj) != side(x)),
+                    c => {
+                        pairs += 1;
+                        wrong += usize::from(set.side(c as usize, xj, x) != side(x));
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "order {order}: {points} points within h of the pre-crack, {} cracked particles; \
+             {across} uncracked neighbours across the crack; {wrong} of {pairs} steps on the wrong side",
+            set.len()
+        );
+        assert!(
+            points > 100 && pairs > 200,
+            "order {order}: {points} points, {pairs} pairs"
+        );
+        assert_eq!(across, 0, "order {order}: supports reach across the crack");
+        assert_eq!(
+            wrong, 0,
+            "order {order}: steps on the wrong side of the crack"
+        );
+    }
 }
 
 /// A crack grown from a 10 mm edge notch by the non-local principal-stress
@@ -272,8 +364,9 @@ fn grown_from_notch(name: &str, extra: &str) -> (f64, f64, Explicit) {
     let notch = format!(
         "notches = [ {{ start = [0.0, {Y_CRACK}], direction = [1.0, 0.0], length = 0.01, width = 0.0003 }} ]"
     );
-    let intact = cpm::verification::run_to_end(&plate(&notch, ""));
+    let intact = cpm::verification::run_to_end(&plate(2, &notch, ""));
     let grown = cpm::verification::run_to_end(&plate(
+        2,
         &notch,
         &format!(
             "[fracture]\ngrowth = true\ntensile_strength = 0.2e9\naveraging_radius = 2.0e-3\n{extra}"

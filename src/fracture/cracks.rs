@@ -3,7 +3,7 @@
 //! crack segments impose on the other particles' shape functions.
 //!
 //! ```text
-//! u(X) = Σ_I N_I(X) u_I + Σ_{J cracked} N_J(X) S_J(X) q_J,   S_J(X) = sign(n_J · (X − X_J))
+//! u(X) = Σ_I N_I(X) u_I + Σ_{J cracked} N_J(X) S_J(X) q_J,   S_J(X) = sign(n_J · (X − A_J))
 //! F    = I + Σ_I u_I ⊗ ∇N_I + Σ_J S_J q_J ⊗ ∇N_J              (S_J is constant on each side)
 //! f_q,J = Σ_g w_g S_J(X_g) P_g ∇N_J(X_g)                      (the force on q_J)
 //! m_q,J = Σ_g ρ w_g N_J(X_g) S_J² = m_J                       (lumped; no u–q coupling)
@@ -15,7 +15,11 @@
 //! contributions, u_J + q_J on one side and u_J − q_J on the other. With
 //! this, two rigidly separated halves u = ±a are represented exactly
 //! (u_I = ±a off the crack, u_J = 0 and q_J = a on it), which is what a
-//! traction-free crack needs.
+//! traction-free crack needs. A_J is the point of the crack nearest X_J:
+//! X_J itself for a segment grown through the particle, the foot of X_J on
+//! a pre-crack (the step must jump where the visibility cuts, on the
+//! crack, or the points between the crack and X_J's parallel line take
+//! the other face's enriched displacement).
 //!
 //! This first version has pre-cracks only (`[fracture] initial_cracks`): a
 //! straight segment; the cracked particles are those within a quarter
@@ -47,10 +51,11 @@ pub struct CrackSet {
     pub time: Vec<f64>,
     /// Band enrichment: the crack path near each enriched particle, as a
     /// polyline (its vertices), whose side S_J(X) is (empty: the particle's
-    /// own straight segment through X_J with normal n_J).
+    /// own straight segment through its anchor with normal n_J).
     pub path: Vec<Vec<[f64; 2]>>,
-    /// The point of the crack nearest each enriched particle (its own
-    /// position for a particle's own segment) [m].
+    /// The point of the crack nearest each enriched particle [m]: its own
+    /// position for a segment grown through it, the foot of the particle
+    /// on a pre-crack; a particle's own segment passes through it.
     pub anchor: Vec<[f64; 2]>,
     /// Length of crack surface each enriched unknown carries in the
     /// cohesive law [m]: h for a particle's own segment, ∫_Γ N_J dΓ over
@@ -71,11 +76,17 @@ pub struct CrackSet {
 
 impl CrackSet {
     /// The cracked particles of `segments`: every particle within
-    /// `0.25 h` of a segment, with that segment's normal.
+    /// `0.25 h` of a segment, with that segment's normal, anchored at the
+    /// segment's point nearest it: its step S_J jumps on the pre-crack's
+    /// line, not on the parallel line through X_J (up to h/4 away), which
+    /// would give the integration points between the two lines the other
+    /// face's enriched displacement while the visibility puts them on
+    /// their own face ([`CrackSet::side`], docs/fracture.md).
     pub fn from_segments(particles: &[[f64; 2]], segments: &[[[f64; 2]; 2]], h: f64) -> Self {
         let mut crack_of = vec![u32::MAX; particles.len()];
         let mut list = Vec::new();
         let mut normal = Vec::new();
+        let mut anchor = Vec::new();
         for (i, x) in particles.iter().enumerate() {
             for s in segments {
                 if distance_to_segment(*x, s) <= 0.25 * h {
@@ -84,12 +95,12 @@ impl CrackSet {
                     crack_of[i] = list.len() as u32;
                     list.push(i);
                     normal.push([d[1] / l, -d[0] / l]);
+                    anchor.push(nearest_on_segment(*x, s));
                     break;
                 }
             }
         }
         let n = list.len();
-        let anchor = list.iter().map(|&i| particles[i]).collect();
         CrackSet {
             segments: segments.to_vec(),
             particles: list,
@@ -151,16 +162,21 @@ impl CrackSet {
         self.particles.is_empty()
     }
 
-    /// S_J(X) for the cracked particle of index `c` at X_J = `xj`: the
-    /// side of its own segment, or with band enrichment the side of the
-    /// crack path ([`polyline_side`]).
+    /// S_J(X) for the cracked particle of index `c`: the side of its own
+    /// segment, the line through its anchor A_J with normal n_J, or with
+    /// band enrichment the side of the crack path ([`polyline_side`]).
+    /// A_J is X_J for a particle cracked during a run (its segment passes
+    /// through it) and the nearest point of the pre-crack for a
+    /// pre-cracked one; `_xj`, the particle's position X_J, is therefore
+    /// not what the step is measured from.
     #[inline]
-    pub fn side(&self, c: usize, xj: [f64; 2], x: [f64; 2]) -> f64 {
+    pub fn side(&self, c: usize, _xj: [f64; 2], x: [f64; 2]) -> f64 {
         if !self.path[c].is_empty() {
             return polyline_side(&self.path[c], x);
         }
         let n = self.normal[c];
-        if n[0] * (x[0] - xj[0]) + n[1] * (x[1] - xj[1]) >= 0.0 {
+        let a = self.anchor[c];
+        if n[0] * (x[0] - a[0]) + n[1] * (x[1] - a[1]) >= 0.0 {
             1.0
         } else {
             -1.0
@@ -247,8 +263,8 @@ pub fn polyline_side(v: &[[f64; 2]], x: [f64; 2]) -> f64 {
     }
 }
 
-/// Distance from p to the segment s.
-pub fn distance_to_segment(p: [f64; 2], s: &[[f64; 2]; 2]) -> f64 {
+/// The point of the segment s nearest p.
+pub fn nearest_on_segment(p: [f64; 2], s: &[[f64; 2]; 2]) -> [f64; 2] {
     let d = [s[1][0] - s[0][0], s[1][1] - s[0][1]];
     let l2 = d[0] * d[0] + d[1] * d[1];
     let t = if l2 > 0.0 {
@@ -256,7 +272,12 @@ pub fn distance_to_segment(p: [f64; 2], s: &[[f64; 2]; 2]) -> f64 {
     } else {
         0.0
     };
-    let q = [s[0][0] + t * d[0], s[0][1] + t * d[1]];
+    [s[0][0] + t * d[0], s[0][1] + t * d[1]]
+}
+
+/// Distance from p to the segment s.
+pub fn distance_to_segment(p: [f64; 2], s: &[[f64; 2]; 2]) -> f64 {
+    let q = nearest_on_segment(p, s);
     ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt()
 }
 
