@@ -250,7 +250,9 @@ impl Enrichment<'_> {
     /// The enrichment's part of a field at X = `x` on row `row` of
     /// `shapes`: Σ_J S_J(X) N_J(X) a_J over the cracked particles of the
     /// row, with `a` the enriched unknowns (q for the displacement, q̇ for
-    /// the velocity). At a cracked particle's own position S = +1.
+    /// the velocity). At a cracked particle's own position S is the side of
+    /// the crack it lies on (+1 on the crack itself: a grown crack's
+    /// particles, whose step jumps through them).
     pub fn value_at(
         &self,
         shapes: &ShapeTable,
