@@ -107,10 +107,21 @@ pub fn dir(out: &Path) -> PathBuf {
     out.join("checkpoints")
 }
 
-/// Writes checkpoint `step` (atomically) and deletes all but the newest two.
+/// The file name of the explicit phase's checkpoint at `step`.
+pub fn explicit_name(step: usize) -> String {
+    format!("ckpt_{step:09}.bin")
+}
+
+/// The file name of the quasi-static phase's checkpoint after load step
+/// `step`: it sorts before every explicit one (which start at step 1).
+pub fn quasi_static_name(step: usize) -> String {
+    format!("ckpt_000000000-qs{step:04}.bin")
+}
+
+/// Writes checkpoint `name` (atomically) and deletes all but the newest two.
 pub fn write(
     out: &Path,
-    step: usize,
+    name: &str,
     problem: u64,
     payload: &[u8],
 ) -> Result<PathBuf, CheckpointError> {
@@ -126,7 +137,7 @@ pub fn write(
     bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
     bytes.extend_from_slice(payload);
     bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
-    let path = d.join(format!("ckpt_{step:09}.bin"));
+    let path = d.join(name);
     crate::output::atomic_write(&path, &bytes).map_err(|e| CheckpointError::Write {
         path: path.clone(),
         reason: e.to_string(),

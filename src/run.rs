@@ -181,20 +181,6 @@ fn lock_output(out: &Path) -> Result<std::fs::File, RunError> {
     }
 }
 
-/// Why a scene cannot be checkpointed and restarted yet (None: it can).
-/// One place for the refusal of `--restart` and for the interrupt path,
-/// which then writes no checkpoint it could not use.
-fn restart_unsupported(model: &Model) -> Option<&'static str> {
-    if model
-        .heat
-        .as_ref()
-        .is_some_and(|h| h.mode == crate::problem::schema::HeatMode::Diffusive)
-    {
-        return Some("--restart is not supported with heat.mode = \"diffusive\" yet (the ARKODE state is not checkpointed)");
-    }
-    None
-}
-
 /// The folder given to `--restart` must be an output folder whose run has
 /// not completed.
 fn check_restart_target(out: &Path) -> Result<(), RunError> {
@@ -262,16 +248,25 @@ fn verify_folder(out: &Path, d: &DriverState, cracks: bool) -> Result<(), RunErr
             )));
         }
     }
-    for (_, file) in &d.entries {
+    verify_entries(out, &d.entries, cracks)
+}
+
+/// Every snapshot a checkpoint's series lists (and its crack file) must
+/// be in the folder.
+fn verify_entries(out: &Path, entries: &[(f64, String)], cracks: bool) -> Result<(), RunError> {
+    for (_, file) in entries {
         let mut names = vec![file.clone()];
         if cracks {
             names.push(crack_name(file));
         }
         for name in names {
             if !out.join(&name).is_file() {
-                return Err(refuse(format!(
-                    "{name}, listed by the checkpoint's series, is missing (a checkpoint copied from another run folder?)"
-                )));
+                return Err(RunError::RestartRefused {
+                    dir: out.to_path_buf(),
+                    reason: format!(
+                        "{name}, listed by the checkpoint's series, is missing (a checkpoint copied from another run folder?)"
+                    ),
+                });
             }
         }
     }
@@ -1017,13 +1012,26 @@ struct DriverState {
 
 /// A checkpoint's payload: one serde value.
 #[derive(serde::Serialize, serde::Deserialize)]
+enum Payload {
+    /// After a converged load step of the quasi-static phase: Newton's
+    /// committed state and the snapshots written so far.
+    QuasiStatic {
+        newton: crate::solver::newton::NewtonState,
+        entries: Vec<(f64, String)>,
+    },
+    /// During the explicit phase.
+    Explicit(Checkpoint),
+}
+
+/// The explicit phase's checkpoint.
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Checkpoint {
     /// The explicit solver's run state.
     state: crate::time::State,
     /// What crack growth changed in the model.
     model: crate::time::ModelState,
-    /// The heat stage's state: the adiabatic temperatures.
-    heat: Option<Vec<f64>>,
+    /// The heat stage's state.
+    heat: crate::time::heat::HeatState,
     /// The driver's output state.
     driver: DriverState,
 }
@@ -1033,35 +1041,43 @@ struct Checkpoint {
 fn save_checkpoint(
     out: &Path,
     hash: u64,
-    solver: &Explicit,
+    solver: &mut Explicit,
     d: &DriverState,
 ) -> Result<PathBuf, RunError> {
+    // Borrowing twins of `Payload` and `Checkpoint` (same variants and
+    // fields in the same order: the same bytes).
     #[derive(serde::Serialize)]
     struct View<'a> {
         state: &'a crate::time::State,
         model: crate::time::ModelState,
-        heat: Option<Vec<f64>>,
+        heat: crate::time::heat::HeatState,
         driver: &'a DriverState,
     }
-    let view = View {
+    #[derive(serde::Serialize)]
+    enum PayloadRef<'a> {
+        #[allow(dead_code)]
+        QuasiStatic,
+        Explicit(View<'a>),
+    }
+    let heat = solver
+        .heat_checkpoint()
+        .map_err(|e| RunError::Numerical(e, out.to_path_buf()))?;
+    let view = PayloadRef::Explicit(View {
         state: &solver.state,
         model: solver.model_state(),
-        heat: solver.heat_state(),
+        heat,
         driver: d,
-    };
+    });
     let dir = crate::checkpoint::dir(out);
     let payload = crate::checkpoint::encode(&view, &dir).map_err(RunError::Checkpoint)?;
-    crate::checkpoint::write(out, solver.state.step, hash, &payload).map_err(RunError::Checkpoint)
+    let name = crate::checkpoint::explicit_name(solver.state.step);
+    crate::checkpoint::write(out, &name, hash, &payload).map_err(RunError::Checkpoint)
 }
 
-/// Restores the newest checkpoint of `out` that verifies; older ones are
-/// tried when the newest is damaged (the reasons are reported if none is usable).
-fn load_checkpoint(
-    out: &Path,
-    hash: u64,
-    solver: &mut Explicit,
-    verbose: bool,
-) -> Result<(DriverState, PathBuf), RunError> {
+/// The newest checkpoint of `out` that verifies and decodes; older ones
+/// are tried when the newest is damaged (the reasons are reported if none
+/// is usable).
+fn read_checkpoint(out: &Path, hash: u64, verbose: bool) -> Result<(Payload, PathBuf), RunError> {
     let list = crate::checkpoint::list(out);
     if list.is_empty() {
         return Err(RunError::Checkpoint(
@@ -1072,19 +1088,10 @@ fn load_checkpoint(
     }
     let mut first_error = None;
     for path in list.iter().rev() {
-        let attempt = (|| -> Result<DriverState, crate::checkpoint::CheckpointError> {
-            let payload = crate::checkpoint::read(path, hash)?;
-            let c: Checkpoint = crate::checkpoint::decode(&payload, path)?;
-            solver.restore(c.state, c.model, c.heat).map_err(|reason| {
-                crate::checkpoint::CheckpointError::Invalid {
-                    path: path.clone(),
-                    reason,
-                }
-            })?;
-            Ok(c.driver)
-        })();
+        let attempt = crate::checkpoint::read(path, hash)
+            .and_then(|payload| crate::checkpoint::decode::<Payload>(&payload, path));
         match attempt {
-            Ok(d) => return Ok((d, path.clone())),
+            Ok(c) => return Ok((c, path.clone())),
             Err(e) => {
                 if verbose {
                     eprintln!("cpm: skipping checkpoint: {e}");
@@ -1180,22 +1187,40 @@ pub fn run_prepared(
     if model.heat.as_ref().is_some_and(|h| h.only) {
         return run_conduction(p, opts, model, info, &out, t0);
     }
-    let unsupported = restart_unsupported(&model);
-    if let (true, Some(why)) = (opts.restart, unsupported) {
-        return Err(RunError::Build(scene::BuildError::Restart(why.into())));
-    }
     let csv_path = out.join("energies.csv");
     const COLUMNS: [&str; 6] = [
         "time", "kinetic", "internal", "external", "total", "balance",
     ];
-    let (mut solver, mut series, mut csv, mut d) = if opts.restart {
+    let resume = if opts.restart {
+        let (c, path) = read_checkpoint(&out, hash, opts.verbose)?;
+        Some((c, path))
+    } else {
+        None
+    };
+    let refused = |path: &Path, reason: String| {
+        RunError::Checkpoint(crate::checkpoint::CheckpointError::Invalid {
+            path: path.to_path_buf(),
+            reason,
+        })
+    };
+    let (resume_explicit, resume_quasi_static) = match resume {
+        Some((Payload::Explicit(c), path)) => (Some((c, path)), None),
+        Some((Payload::QuasiStatic { newton, entries }, path)) => {
+            (None, Some((newton, entries, path)))
+        }
+        None => (None, None),
+    };
+    let (mut solver, mut series, mut csv, mut d) = if let Some((c, path)) = resume_explicit {
         // A preloaded scene restarts in its explicit phase: the solver is set
         // up as after a preload (tractions at full value), then every value
         // comes from the checkpoint.
         let preloaded = p.quasi_static.as_ref().map(|_| (Vec::new(), Vec::new()));
         let mut solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, preloaded)
             .map_err(|e| RunError::Numerical(e, out.clone()))?;
-        let (d, path) = load_checkpoint(&out, hash, &mut solver, opts.verbose)?;
+        solver
+            .restore(c.state, c.model, c.heat)
+            .map_err(|reason| refused(&path, reason))?;
+        let d = c.driver;
         verify_folder(&out, &d, solver.model.cracks.is_some())?;
         if opts.verbose {
             eprintln!(
@@ -1209,10 +1234,39 @@ pub fn run_prepared(
         let csv = CsvSeries::resume(&csv_path, COLUMNS.len(), d.csv_rows, d.csv_len)?;
         (solver, series, csv, d)
     } else {
-        let mut series = PvdSeries::new(&out, "particles");
+        // A restart in the quasi-static phase continues it from the
+        // checkpoint's load step, with the snapshots written so far.
+        let (mut series, newton) = match resume_quasi_static {
+            Some((newton, entries, path)) => {
+                verify_entries(&out, &entries, false)?;
+                if opts.verbose {
+                    eprintln!(
+                        "cpm: resuming from {} (quasi-static load step {})",
+                        path.display(),
+                        newton.step
+                    );
+                }
+                (
+                    PvdSeries::from_entries(&out, "particles", entries),
+                    Some((newton, path)),
+                )
+            }
+            None => (PvdSeries::new(&out, "particles"), None),
+        };
+        let checkpoints =
+            (p.output.checkpoint_every > 0 || p.output.checkpoint_interval > 0.0).then_some(hash);
         let (model, state, quasi_static) = match &p.quasi_static {
             Some(q) => {
-                let (pre, summary) = preload(p, q, model, &mut series, &out, opts.verbose)?;
+                let (pre, summary) = preload(
+                    p,
+                    q,
+                    model,
+                    &mut series,
+                    &out,
+                    opts.verbose,
+                    checkpoints,
+                    newton,
+                )?;
                 (pre.model, Some((pre.u, pre.history)), Some(summary))
             }
             None => (model, None, None),
@@ -1358,27 +1412,6 @@ pub fn run_prepared(
             d.next_checkpoint_time += p.output.checkpoint_interval;
         }
         let stop = interrupted();
-        if stop && unsupported.is_some() {
-            // No checkpoint that a restart would refuse: the snapshots and
-            // histories so far stay, and the message says why.
-            csv.flushed_len()?;
-            if let Some(h) = heat_csv.as_mut() {
-                h.flushed_len()?;
-            }
-            if let Some(b) = &bar {
-                b.abandon();
-            }
-            return Err(RunError::Interrupted {
-                step: solver.state.step,
-                time: solver.state.time,
-                checkpoint: None,
-                out: out.clone(),
-                resume: format!(
-                    "this scene cannot be resumed: {}",
-                    unsupported.unwrap_or_default()
-                ),
-            });
-        }
         if (by_steps || by_time || stop) && !finished(&solver) {
             d.csv_rows = csv.rows();
             d.csv_len = csv.flushed_len()?;
@@ -1389,7 +1422,7 @@ pub fn run_prepared(
                 d.heat_hash = prefix_hash(&out.join("heat.csv.partial"), d.heat_len).unwrap_or(0);
             }
             d.entries = series.entries().to_vec();
-            let path = save_checkpoint(&out, hash, &solver, &d)?;
+            let path = save_checkpoint(&out, hash, &mut solver, &d)?;
             if stop {
                 if let Some(b) = &bar {
                     b.abandon();
@@ -1705,6 +1738,29 @@ pub fn quasi_static_phase(
     model: Model,
     on_step: impl FnMut(&crate::solver::newton::Newton),
 ) -> Result<Preloaded, crate::solver::newton::NewtonError> {
+    quasi_static_phase_from(q, model, None, on_step).map_err(|e| match e {
+        PhaseError::Newton(e) => e,
+        PhaseError::Restore(_) => unreachable!("nothing is restored"),
+    })
+}
+
+/// Why [`quasi_static_phase_from`] stopped.
+#[derive(Debug)]
+pub enum PhaseError {
+    /// Newton failed.
+    Newton(crate::solver::newton::NewtonError),
+    /// The checkpoint's state does not fit the model (why).
+    Restore(String),
+}
+
+/// [`quasi_static_phase`] continued from a checkpoint's committed state
+/// (`resume`: the load steps after its step are solved).
+pub fn quasi_static_phase_from(
+    q: &crate::problem::schema::QuasiStatic,
+    model: Model,
+    resume: Option<crate::solver::newton::NewtonState>,
+    on_step: impl FnMut(&crate::solver::newton::Newton),
+) -> Result<Preloaded, PhaseError> {
     use crate::solver::newton::{external_force, Newton, NewtonParams};
     let params = NewtonParams {
         load_steps: q.load_steps,
@@ -1714,10 +1770,18 @@ pub fn quasi_static_phase(
         ..NewtonParams::default()
     };
     let f_ext = external_force(&model);
-    let mut newton = Newton::new(model, f_ext, params)?;
-    let result = newton.solve_with(on_step);
+    let mut newton = Newton::new(model, f_ext, params).map_err(PhaseError::Newton)?;
+    let first = match resume {
+        Some(st) => {
+            let first = st.step + 1;
+            newton.restore(st).map_err(PhaseError::Restore)?;
+            first
+        }
+        None => 1,
+    };
+    let result = newton.solve_from(first, on_step);
     let stats = newton.stats.clone();
-    result?;
+    result.map_err(PhaseError::Newton)?;
     let u = newton.u.clone();
     let history = newton.history().to_vec();
     Ok(Preloaded {
@@ -1745,6 +1809,7 @@ pub struct Preloaded {
 /// converged load step at the pseudo-time t = (λ − 1) · time.end (so the
 /// `.pvd` series runs through both phases in order) and Newton's
 /// per-iteration record in `newton.csv`.
+#[allow(clippy::too_many_arguments)]
 fn preload(
     p: &Problem,
     q: &crate::problem::schema::QuasiStatic,
@@ -1752,10 +1817,16 @@ fn preload(
     series: &mut PvdSeries,
     out: &Path,
     verbose: bool,
+    checkpoints: Option<u64>,
+    resume: Option<(crate::solver::newton::NewtonState, PathBuf)>,
 ) -> Result<(Preloaded, serde_json::Value), RunError> {
     let zero = vec![[0.0; 2]; model.n()];
     let mut write_error = None;
-    let result = quasi_static_phase(q, model, |n| {
+    let (resume, resume_path) = match resume {
+        Some((st, path)) => (Some(st), Some(path)),
+        None => (None, None),
+    };
+    let result = quasi_static_phase_from(q, model, resume, |n| {
         if write_error.is_some() {
             return;
         }
@@ -1772,7 +1843,30 @@ fn preload(
             &ex,
             CrackDofs::default(),
         ) {
-            write_error = Some(e);
+            write_error = Some(RunError::Output(e));
+            return;
+        }
+        // A checkpoint after every converged load step (when the run
+        // writes checkpoints at all).
+        if let Some(hash) = checkpoints {
+            let step = n.stats.steps.last().map_or(0, |s| s.step);
+            let c = Payload::QuasiStatic {
+                newton: n.state(step),
+                entries: series.entries().to_vec(),
+            };
+            let written =
+                crate::checkpoint::encode(&c, &crate::checkpoint::dir(out)).and_then(|payload| {
+                    crate::checkpoint::write(
+                        out,
+                        &crate::checkpoint::quasi_static_name(step),
+                        hash,
+                        &payload,
+                    )
+                });
+            if let Err(e) = written {
+                write_error = Some(RunError::Checkpoint(e));
+                return;
+            }
         }
         if verbose {
             let last = n.stats.steps.last();
@@ -1784,9 +1878,19 @@ fn preload(
         }
     });
     if let Some(e) = write_error {
-        return Err(RunError::Output(e));
+        return Err(e);
     }
-    let pre = result.map_err(|e| RunError::Newton(e, out.to_path_buf()))?;
+    let pre = result.map_err(|e| match e {
+        PhaseError::Newton(e) => RunError::Newton(e, out.to_path_buf()),
+        PhaseError::Restore(reason) => {
+            RunError::Checkpoint(crate::checkpoint::CheckpointError::Invalid {
+                path: resume_path
+                    .clone()
+                    .unwrap_or_else(|| crate::checkpoint::dir(out)),
+                reason,
+            })
+        }
+    })?;
     let stats = &pre.stats;
     output::atomic_write(&out.join("newton.csv"), stats.to_csv().as_bytes())?;
     // The result of the phase, for regression and studies: the largest

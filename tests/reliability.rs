@@ -252,6 +252,101 @@ fn three_kills_match(dir: &Path, file: &Path, args: &[&str], last: usize) {
     }
 }
 
+/// Conduction (ARKODE): a checkpoint closes the coupling interval and
+/// restarts the integrator from what it saves, in the run that writes it
+/// as in the run that resumes (checkpoint_every = 37 is not a multiple of
+/// the 10 coupling steps: the interval is cut there). 807 steps.
+#[test]
+fn diffusive_heat_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-diff");
+    let file = edited_problem(&dir, "shear_layer_diffusive.toml", &[], "layer.toml");
+    let args = [
+        "--set",
+        "particles.spacing=20e-6",
+        "--set",
+        "time.end=3e-6",
+        "--set",
+        "output.checkpoint_every=37",
+    ];
+    three_kills_match(&dir, &file, &args, 777);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The preload scene killed once in the quasi-static phase (after a
+/// seeded load step: its checkpoint is Newton's committed state) and once
+/// in the explicit phase, resumed each time: every output, newton.csv
+/// included, is bit-identical to the uninterrupted run.
+#[test]
+fn preload_then_impact_restarts_bit_identically_killed_in_both_phases() {
+    let dir = scratch("kill-preload");
+    let file = edited_problem(&dir, "preload_then_impact.toml", &[], "pre.toml");
+    let seed = kill_seed();
+    let k = kill_steps(seed, 2, 16);
+    let (qs_step, explicit_step) = (k[0], 1 + k[2] * 5);
+    let ctx = format!("load step {qs_step}, explicit step {explicit_step} (CPM_KILL_SEED={seed})");
+    let args = [
+        "--set",
+        "quasi_static.load_steps=20",
+        "--set",
+        "output.checkpoint_every=25",
+    ];
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let run = |out: &Path, restart: bool| {
+        let mut c = cpm();
+        c.args(["run", file.to_str().unwrap()])
+            .args(if restart {
+                ["--restart", out.to_str().unwrap()]
+            } else {
+                ["--out", out.to_str().unwrap()]
+            })
+            .arg("-q")
+            .args(args)
+            .stderr(Stdio::null());
+        c
+    };
+    assert!(run(&a, false).status().unwrap().success(), "{ctx}");
+    let names = |out: &Path| -> Vec<String> {
+        cpm::checkpoint::list(out)
+            .iter()
+            .filter_map(|p| Some(p.file_name()?.to_str()?.to_string()))
+            .collect()
+    };
+    // In the quasi-static phase.
+    let mut child = run(&b, false).spawn().unwrap();
+    let qs = cpm::checkpoint::quasi_static_name(qs_step);
+    assert!(wait_until(&mut child, || names(&b).contains(&qs)), "{ctx}");
+    child.kill().unwrap();
+    let _ = child.wait();
+    assert!(
+        names(&b).last().is_some_and(|n| n.contains("-qs")),
+        "{ctx}: killed in the quasi-static phase: {:?}",
+        names(&b)
+    );
+    // In the explicit phase.
+    let mut child = run(&b, true).spawn().unwrap();
+    assert!(
+        wait_until(&mut child, || names(&b).last().is_some_and(|n| {
+            n.trim_start_matches("ckpt_")
+                .trim_end_matches(".bin")
+                .parse::<usize>()
+                .is_ok_and(|s| s >= explicit_step)
+        })),
+        "{ctx}"
+    );
+    child.kill().unwrap();
+    let _ = child.wait();
+    assert!(!b.join("summary.json").exists(), "{ctx}");
+    assert!(run(&b, true).status().unwrap().success(), "{ctx}");
+    let (oa, ob) = (outputs(&a), outputs(&b));
+    let list = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+    assert_eq!(list(&oa), list(&ob), "{ctx}");
+    assert!(oa.iter().any(|x| x.0 == "newton.csv"), "{ctx}");
+    for ((n, x), (_, y)) in oa.iter().zip(&ob) {
+        assert!(x == y, "{ctx}: {n} differs");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// Issue 16: the growth scene (band enrichment, traction-free), killed
 /// three times and resumed, is bit-identical (2 mm: 239 steps).
 #[test]

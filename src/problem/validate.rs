@@ -625,24 +625,6 @@ pub(super) fn check_heat(
         return;
     }
     positive(out, "heat.specific_heat", h.specific_heat);
-    if let (Some(o), HeatMode::Diffusive) = (output, h.mode) {
-        if o.checkpoint_every > 0 || o.checkpoint_interval > 0.0 {
-            push(
-                out,
-                if o.checkpoint_every > 0 {
-                    "output.checkpoint_every"
-                } else {
-                    "output.checkpoint_interval"
-                },
-                "checkpoints are not supported with heat.mode = \"diffusive\" yet (the ARKODE state is not saved; adiabatic runs are checkpointed)",
-                if o.checkpoint_every > 0 {
-                    o.checkpoint_every.to_string()
-                } else {
-                    fmt_num(o.checkpoint_interval)
-                },
-            );
-        }
-    }
     // With adiabatic heating a conductivity is allowed and unused, so that
     // one file can be run both ways (`--set heat.mode=adiabatic`).
     if h.mode == HeatMode::Diffusive {

@@ -152,7 +152,7 @@ pub enum NewtonError {
 }
 
 /// One Newton iteration.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IterationRecord {
     /// Nominal load step (1-based).
     pub step: usize,
@@ -171,7 +171,7 @@ pub struct IterationRecord {
 }
 
 /// One converged (sub-)increment.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepRecord {
     /// Nominal load step (1-based).
     pub step: usize,
@@ -184,7 +184,7 @@ pub struct StepRecord {
 }
 
 /// Solver counters and the per-iteration history.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NewtonStats {
     /// Every iteration of every attempt, in order.
     pub iterations: Vec<IterationRecord>,
@@ -720,6 +720,32 @@ pub fn external_force(model: &Model) -> Vec<[f64; 2]> {
     f
 }
 
+/// The committed state of the quasi-static phase after a converged
+/// nominal load step: what the next step reads (a checkpoint of the phase).
+/// The tangent, its factorisation and the trial arrays are rebuilt from it
+/// by the next iteration; the constraint scale is fixed by the tangent at
+/// u = 0, which [`Newton::new`] assembles again.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct NewtonState {
+    /// The last converged nominal step (1-based).
+    pub step: usize,
+    /// Committed load factor λ.
+    pub load: f64,
+    /// Displacement coefficients u.
+    pub u: Vec<[f64; 2]>,
+    /// Multipliers μ.
+    pub mu: Vec<f64>,
+    /// Material outputs at the integration points.
+    pub points: Vec<PointOutput>,
+    /// Committed history.
+    pub history: Vec<f64>,
+    /// Counters and history of the iterations so far.
+    pub stats: NewtonStats,
+    /// True while the saddle system is solved by Cholesky + Uzawa (false
+    /// after a fall-back to LU).
+    pub cholesky: bool,
+}
+
 /// The quasi-static Newton solver and its state.
 #[derive(Debug)]
 pub struct Newton {
@@ -1029,12 +1055,68 @@ impl Newton {
     }
 
     /// Runs all `load_steps` to λ = 1, calling `on_step` after each nominal step.
-    pub fn solve_with(&mut self, mut on_step: impl FnMut(&Newton)) -> Result<(), NewtonError> {
+    pub fn solve_with(&mut self, on_step: impl FnMut(&Newton)) -> Result<(), NewtonError> {
+        self.solve_from(1, on_step)
+    }
+
+    /// Runs the nominal steps `first..=load_steps` (after a restore, the
+    /// step after the checkpoint's), calling `on_step` after each.
+    pub fn solve_from(
+        &mut self,
+        first: usize,
+        mut on_step: impl FnMut(&Newton),
+    ) -> Result<(), NewtonError> {
         let steps = self.params.load_steps.max(1);
-        for s in 1..=steps {
+        for s in first..=steps {
             self.advance_to(s, s as f64 / steps as f64)?;
             on_step(self);
         }
+        Ok(())
+    }
+
+    /// The committed state after nominal step `step`.
+    pub fn state(&self, step: usize) -> NewtonState {
+        NewtonState {
+            step,
+            load: self.load,
+            u: self.u.clone(),
+            mu: self.mu.clone(),
+            points: self.points.clone(),
+            history: self.hist_old.clone(),
+            stats: self.stats.clone(),
+            cholesky: self.uses_cholesky(),
+        }
+    }
+
+    /// Puts a checkpoint's committed state into a solver set up for the
+    /// same model (sizes checked: the message names what differs).
+    pub fn restore(&mut self, st: NewtonState) -> Result<(), String> {
+        let checks = [
+            ("u", st.u.len(), self.u.len()),
+            ("multipliers", st.mu.len(), self.mu.len()),
+            ("integration points", st.points.len(), self.points.len()),
+            ("history", st.history.len(), self.hist_old.len()),
+        ];
+        for (what, got, want) in checks {
+            if got != want {
+                return Err(format!(
+                    "{what} has {got} entries, the model {want}: a different discretisation"
+                ));
+            }
+        }
+        if !st.cholesky {
+            self.force_lu();
+        }
+        self.load = st.load;
+        self.u_trial.clone_from(&st.u);
+        self.u = st.u;
+        self.mu_trial.clone_from(&st.mu);
+        self.mu = st.mu;
+        self.trial.clone_from(&st.points);
+        self.points = st.points;
+        self.hist_new.clone_from(&st.history);
+        self.hist_old = st.history;
+        self.stats = st.stats;
         Ok(())
     }
 

@@ -88,6 +88,7 @@ extern "C" {
     fn ARKStepSetLinear(mem: *mut c_void, timedepend: c_int) -> c_int;
     fn ARKStepSetMaxNumSteps(mem: *mut c_void, mxsteps: c_long) -> c_int;
     fn ARKStepSetStopTime(mem: *mut c_void, tstop: f64) -> c_int;
+    fn ARKStepSetInitStep(mem: *mut c_void, hin: f64) -> c_int;
     fn ARKStepEvolve(
         mem: *mut c_void,
         tout: f64,
@@ -119,7 +120,7 @@ pub struct ImexSettings {
 }
 
 /// ARKODE's counters, cumulative since creation.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ImexStats {
     /// Accepted steps.
     pub steps: u64,
@@ -472,6 +473,27 @@ pub struct Imex {
     callbacks: Box<Callbacks>,
     time: f64,
     settings: ImexSettings,
+    /// Counters of the integrators this one continues (see [`Imex::restarted`]).
+    base: ImexStats,
+    /// The first step it was given (0: ARKODE's estimate).
+    first_step: f64,
+}
+
+/// What a checkpoint keeps of an integrator: T_I at its time, the step to
+/// start with, and the counters so far. ARKODE's internal history (the
+/// error controller's past estimates) is not exposed, so a checkpoint
+/// restarts the integrator there, in the run that writes it as in the run
+/// that resumes from it ([`Imex::restarted`]).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct ImexCheckpoint {
+    /// Time [s].
+    pub time: f64,
+    /// T_I.
+    pub temperature: Vec<f64>,
+    /// First step of the restarted integrator [s] (0: ARKODE's estimate).
+    pub first_step: f64,
+    /// Counters so far.
+    pub stats: ImexStats,
 }
 
 // The raw pointers are owned by this struct alone and only touched through
@@ -517,6 +539,72 @@ impl Imex {
         t_init: &[f64],
         settings: ImexSettings,
     ) -> Result<Self, ArkodeError> {
+        Self::continuing(system, t0, t_init, settings, 0.0, ImexStats::default())
+    }
+
+    /// A fresh integrator that continues this one from its current time
+    /// and T_I, starting with the last step taken, its counters carried on.
+    /// Used at every checkpoint of a run, so that the run that writes the
+    /// checkpoint and the run that resumes from it continue alike: both
+    /// start an integrator at the same time from the same T_I and step
+    /// ([`Imex::from_checkpoint`]).
+    pub fn restarted(&self) -> Result<Self, ArkodeError> {
+        let c = self.checkpoint();
+        Self::from_checkpoint(self.callbacks.system.clone(), self.settings, &c)
+    }
+
+    /// What a checkpoint keeps of this integrator.
+    pub fn checkpoint(&self) -> ImexCheckpoint {
+        ImexCheckpoint {
+            time: self.time,
+            temperature: self.temperature().to_vec(),
+            // Before its first step, the step it was given.
+            first_step: match self.last_step() {
+                h if h > 0.0 => h,
+                _ => self.first_step,
+            },
+            stats: self.stats(),
+        }
+    }
+
+    /// The integrator a checkpoint continues (see [`Imex::restarted`]).
+    pub fn from_checkpoint(
+        system: HeatSystem,
+        settings: ImexSettings,
+        c: &ImexCheckpoint,
+    ) -> Result<Self, ArkodeError> {
+        Self::continuing(
+            system,
+            c.time,
+            &c.temperature,
+            settings,
+            c.first_step,
+            c.stats,
+        )
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> ImexSettings {
+        self.settings
+    }
+
+    fn continuing(
+        system: HeatSystem,
+        t0: f64,
+        t_init: &[f64],
+        settings: ImexSettings,
+        first_step: f64,
+        base: ImexStats,
+    ) -> Result<Self, ArkodeError> {
+        if t_init.len() != system.n() {
+            return Err(ArkodeError {
+                call: "setting up the heat integrator",
+                flag: -1,
+                name: "size mismatch".into(),
+                message: format!("{} temperatures for {} unknowns", t_init.len(), system.n()),
+                time: t0,
+            });
+        }
         let n = system.n();
         let nnz = system.conductivity.val().len();
         let minus_k = system.conductivity.val().iter().map(|v| -v).collect();
@@ -573,6 +661,8 @@ impl Imex {
                 callbacks,
                 time: t0,
                 settings,
+                base,
+                first_step,
             };
             if s.y.is_null() || s.a.is_null() || s.m.is_null() || s.ls.is_null() || s.mls.is_null()
             {
@@ -589,7 +679,7 @@ impl Imex {
                 return Err(fail("ARKStepCreate", -1, msg));
             }
             let data = s.callbacks.as_mut() as *mut Callbacks as *mut c_void;
-            let calls: [(&'static str, c_int); 9] = [
+            let calls: [(&'static str, c_int); 10] = [
                 ("ARKStepSetUserData", ARKStepSetUserData(s.mem, data)),
                 (
                     "ARKStepSStolerances",
@@ -609,6 +699,14 @@ impl Imex {
                 (
                     "ARKStepSetMaxNumSteps",
                     ARKStepSetMaxNumSteps(s.mem, settings.max_steps as c_long),
+                ),
+                (
+                    "ARKStepSetInitStep",
+                    if first_step > 0.0 {
+                        ARKStepSetInitStep(s.mem, first_step)
+                    } else {
+                        0
+                    },
                 ),
                 ("(none)", 0),
             ];
@@ -699,16 +797,17 @@ impl Imex {
             let c = ls_content(self.ls);
             (c.setups, c.solves)
         };
+        let b = self.base;
         ImexStats {
-            steps: v[0] as u64,
-            attempts: v[1] as u64,
-            error_test_failures: v[2] as u64,
-            rhs_explicit: v[3] as u64,
-            rhs_implicit: v[4] as u64,
-            factorisations,
-            linear_solves,
-            mass_solves: v[6] as u64,
-            newton_iterations: v[7] as u64,
+            steps: b.steps + v[0] as u64,
+            attempts: b.attempts + v[1] as u64,
+            error_test_failures: b.error_test_failures + v[2] as u64,
+            rhs_explicit: b.rhs_explicit + v[3] as u64,
+            rhs_implicit: b.rhs_implicit + v[4] as u64,
+            factorisations: b.factorisations + factorisations,
+            linear_solves: b.linear_solves + linear_solves,
+            mass_solves: b.mass_solves + v[6] as u64,
+            newton_iterations: b.newton_iterations + v[7] as u64,
         }
     }
 }

@@ -32,7 +32,7 @@ use crate::model::Model;
 use crate::physics::constraints::ramp;
 use crate::physics::momentum::{internal_force, Enrichment, PointFailure, PointStates};
 use crate::solver::mass::Mass;
-use crate::time::heat::{Adiabatic, Diffusive, Thermal};
+use crate::time::heat::{Adiabatic, Diffusive, HeatState, Thermal};
 pub use crate::time::state::{ModelState, ShapeValues, State, Workspace};
 use rayon::prelude::*;
 
@@ -1075,12 +1075,17 @@ impl Explicit {
         }
     }
 
-    /// The adiabatic temperatures T_g (None: no adiabatic heat).
-    pub fn heat_state(&self) -> Option<Vec<f64>> {
-        match &self.thermal {
-            Thermal::Adiabatic(a) => Some(a.points.clone()),
-            _ => None,
-        }
+    /// The heat stage's part of a checkpoint (conduction closes its
+    /// coupling interval and restarts ARKODE here: [`Thermal::checkpoint`]).
+    pub fn heat_checkpoint(&mut self) -> Result<HeatState, NumericalFailure> {
+        let m = &self.model;
+        self.thermal
+            .checkpoint(&m.rule, &m.transpose, self.state.time)
+            .map_err(|e| NumericalFailure {
+                step: self.state.step,
+                time: self.state.time,
+                cause: FailureCause::Heat(e),
+            })
     }
 
     /// Puts a checkpoint's state into a solver built for the same problem:
@@ -1093,7 +1098,7 @@ impl Explicit {
         &mut self,
         state: State,
         model: ModelState,
-        heat: Option<Vec<f64>>,
+        heat: HeatState,
     ) -> Result<(), String> {
         let m = &self.model;
         let n = m.n();
@@ -1133,13 +1138,6 @@ impl Explicit {
         if state.impactor.is_some() != m.impactor.is_some() {
             return Err("the checkpoint's impactor does not match the scene's".into());
         }
-        let nt = match &self.thermal {
-            Thermal::Adiabatic(a) => Some(a.points.len()),
-            _ => None,
-        };
-        if heat.as_ref().map(Vec::len) != nt {
-            return Err("the checkpoint's temperatures do not match the scene's heat".into());
-        }
         if let Some(v) = &model.shapes {
             if v.rule_n.len() != m.rule.shapes.n.len()
                 || v.rule_grad.len() != m.rule.shapes.grad.len()
@@ -1162,9 +1160,7 @@ impl Explicit {
             let all: Vec<usize> = (0..np).collect();
             m.transpose.refresh(&m.rule, &all);
         }
-        if let (Thermal::Adiabatic(a), Some(t)) = (&mut self.thermal, heat) {
-            a.points = t;
-        }
+        self.thermal.restore(heat)?;
         // The mask of enriched points is rebuilt at the next force evaluation.
         self.ws.enriched_points = (Vec::new(), 0);
         Ok(())

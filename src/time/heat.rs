@@ -145,7 +145,82 @@ impl Diffusive {
     }
 }
 
+/// What a checkpoint keeps of the heat stage.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub enum HeatState {
+    /// No heat.
+    Off,
+    /// The adiabatic temperatures T_g [K].
+    Adiabatic(Vec<f64>),
+    /// Conduction: the integrator at the checkpoint's time (the coupling
+    /// interval is closed there: nothing is pending) and T_g from it.
+    Diffusive {
+        /// The integrator.
+        imex: crate::time::arkode::ImexCheckpoint,
+        /// T_g [K].
+        points: Vec<f64>,
+    },
+}
+
 impl Thermal {
+    /// The heat stage's part of a checkpoint at `time`. Conduction closes
+    /// its coupling interval there (advances ARKODE to `time` with the
+    /// heating pending) and restarts the integrator from that state
+    /// ([`crate::time::arkode::Imex::restarted`]): ARKODE's internal
+    /// history cannot be saved, so the run that writes a checkpoint starts
+    /// a fresh integrator from exactly what the checkpoint holds, as the
+    /// run that resumes from it does.
+    pub fn checkpoint(
+        &mut self,
+        rule: &IntegrationRule,
+        tr: &Transpose,
+        time: f64,
+    ) -> Result<HeatState, ArkodeError> {
+        Ok(match self {
+            Thermal::Off => HeatState::Off,
+            Thermal::Adiabatic(a) => HeatState::Adiabatic(a.points.clone()),
+            Thermal::Diffusive(d) => {
+                d.flush(rule, tr, time)?;
+                d.interval_start = time;
+                d.steps = 0;
+                d.imex = d.imex.restarted()?;
+                HeatState::Diffusive {
+                    imex: d.imex.checkpoint(),
+                    points: d.points.clone(),
+                }
+            }
+        })
+    }
+
+    /// Puts a checkpoint's heat state into the stage built for the same
+    /// problem (sizes checked; the message names what differs).
+    pub fn restore(&mut self, state: HeatState) -> Result<(), String> {
+        match (self, state) {
+            (Thermal::Off, HeatState::Off) => Ok(()),
+            (Thermal::Adiabatic(a), HeatState::Adiabatic(t)) if t.len() == a.points.len() => {
+                a.points = t;
+                Ok(())
+            }
+            (Thermal::Diffusive(d), HeatState::Diffusive { imex, points })
+                if points.len() == d.points.len()
+                    && imex.temperature.len() == d.imex.system().n() =>
+            {
+                d.imex = crate::time::arkode::Imex::from_checkpoint(
+                    d.imex.system().clone(),
+                    d.imex.settings(),
+                    &imex,
+                )
+                .map_err(|e| e.to_string())?;
+                d.points = points;
+                d.interval_start = imex.time;
+                d.steps = 0;
+                d.pending.iter_mut().for_each(|q| *q = 0.0);
+                Ok(())
+            }
+            _ => Err("the checkpoint's heat state does not match the scene's heat".into()),
+        }
+    }
+
     /// Temperatures at the integration points (None when off).
     pub fn point_temperatures(&self) -> Option<&[f64]> {
         match self {
