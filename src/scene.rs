@@ -715,7 +715,8 @@ fn particles_of(p: &Problem, check_memory: bool) -> Result<Prepared, BuildError>
     })
 }
 
-/// [`build`] from the particles on.
+/// [`build`] from the particles on: the phases below, in the program's
+/// order (each reads what the earlier ones built).
 fn build_on(
     p: &Problem,
     dom: Domain,
@@ -724,35 +725,12 @@ fn build_on(
     on_boundary: Vec<bool>,
     h: f64,
 ) -> Result<(Model, SceneInfo), BuildError> {
-    let d = &p.discretization;
-    let mls = MlsParams {
-        shape: match d.support {
-            ps::Support::Circular => SupportShape::Circular,
-            ps::Support::Rectangular => SupportShape::Rectangular,
-        },
-        rho: d.dilation * h,
-    };
-    let grid = CellGrid::new(&particles, mls.rho);
-    // Visibility matters only where the body is not convex.
-    let obstructed =
-        !p.geometry.notches.is_empty() || !p.geometry.holes.is_empty() || !is_convex(dom.outer());
+    let (mls, grid) = support(p, &particles, h);
+    // Visibility matters only where the body is not convex; the other
+    // particles do not see across a pre-crack (src/fracture/cracks.rs).
+    let obstructed = obstructed(p, &dom);
     let body_vis: &dyn Visibility = if obstructed { &dom } else { &Unobstructed };
-    // Pre-cracks: their particles are cracked, and the other particles do
-    // not see across them (src/fracture/cracks.rs).
-    let cracks =
-        if p.fracture.is_empty() || (p.fracture.initial_cracks.is_empty() && !p.fracture.growth) {
-            None
-        } else {
-            let segments: Vec<[[f64; 2]; 2]> = p
-                .fracture
-                .initial_cracks
-                .iter()
-                .map(|c| c.segment)
-                .collect();
-            Some(crate::fracture::CrackSet::from_segments(
-                &particles, &segments, h,
-            ))
-        };
+    let cracks = initial_cracks(p, &particles, h);
     let crack_vis = cracks
         .as_ref()
         .map(|c| crate::fracture::CrackVisibility::new(body_vis, c, &particles));
@@ -761,212 +739,36 @@ fn build_on(
         None => body_vis,
     };
     let sees_cracks = cracks.as_ref().is_some_and(|c| !c.segments.is_empty());
-    let nodal = build_table(&particles, &particles, &grid, mls, vis).map_err(BuildError::Mls)?;
-    let nodal_integration = d.integration == ps::Integration::Nodal;
-    let rule = if nodal_integration {
-        let cells = geometry::smoothing_cells(&dom, &particles, h).map_err(|error| {
-            BuildError::Geometry {
-                key: "discretization.integration".into(),
-                error,
-            }
-        })?;
-        let bounds: Vec<CellBoundary> = cells
-            .iter()
-            .map(|c| CellBoundary {
-                area: c.area,
-                edges: &c.edges,
-            })
-            .collect();
-        nodal_rule(&bounds, &particles, &nodal, &grid, mls, vis).map_err(BuildError::Mls)?
-    } else {
-        gauss_rule(
-            &dom,
-            &particles,
-            &grid,
-            mls,
-            vis,
-            d.cell_factor * h,
-            d.gauss_order,
-        )
-        .map_err(BuildError::Mls)?
-    };
-    let transpose = Transpose::new(&rule, particles.len());
-    let material = material(p)?;
-    let mut mass = Mass::new(
-        &rule,
-        &transpose,
-        material.density(),
-        d.mass == ps::MassKind::Consistent,
-    )
-    .map_err(BuildError::Mass)?;
-
-    // Boundary conditions.
-    let mut tractions = Vec::new();
-    for bc in &p.boundary {
-        let traction = match &bc.kind {
-            ps::BoundaryKind::Traction { traction } => *traction,
-            ps::BoundaryKind::Pressure { pressure } => {
-                let n = outward_normal(&dom, bc.segment);
-                [-pressure * n[0], -pressure * n[1]]
-            }
-            _ => continue,
-        };
-        let force = assemble_traction(bc.segment, traction, h, &particles, &grid, mls, vis)
-            .map_err(BuildError::Mls)?;
-        tractions.push(TractionLoad {
-            force,
-            ramp: bc.ramp_time,
-        });
-    }
-    let rows = constraint_rows(p, &particles, &on_boundary, h, Phase::Explicit)?;
-    let quasi_static_rows = match &p.quasi_static {
-        Some(_) => Some(dedupe_rows(constraint_rows(
-            p,
-            &particles,
-            &on_boundary,
-            h,
-            Phase::QuasiStatic,
-        )?)),
-        None => None,
-    };
-    let (constraints, redundant): (Constraints, Vec<Redundant>) =
-        Constraints::new(rows, &nodal, &mut mass).map_err(BuildError::Factor)?;
-
-    // Initial velocity coefficients: v_I = v0 for particles in the region
-    // (exact for a uniform field by the partition of unity).
-    let mut initial_velocity = vec![[0.0; 2]; particles.len()];
-    for iv in &p.initial_velocity {
-        for (i, x) in particles.iter().enumerate() {
-            let inside = match iv.region {
-                None => true,
-                Some([lo, hi]) => x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1],
-            };
-            if inside {
-                initial_velocity[i] = iv.velocity;
-            }
-        }
-    }
-
-    let heat = heat_model(
-        p,
-        material.as_ref(),
-        &rule,
-        &transpose,
-        &particles,
-        &grid,
+    let shapes = Shapes {
+        particles: &particles,
+        grid: &grid,
         mls,
         vis,
-        &dom,
         h,
-    )?;
-    // The lumped mass of each enriched unknown: m_J (S² = 1).
-    let lumped = if cracks.is_some() || p.impactor.is_some() {
-        crate::solver::mass::lumped(&rule, &transpose, material.density())
-            .map_err(BuildError::Mass)?
-    } else {
-        Vec::new()
     };
-    let crack_mass = match &cracks {
-        Some(c) => c.particles.iter().map(|&i| lumped[i]).collect(),
-        None => Vec::new(),
-    };
-
-    let lame = material.lame();
-    let step: StableStep = stable_step(&rule, &transpose, &mut mass, lame, 1e-4, 400);
-    let dt = p.time.safety * step.dt_critical;
-    let steps = (p.time.end / dt).ceil() as usize;
-    let wave = crate::material::wave_speeds(material.as_ref());
-    let growth = p.fracture.growth.then(|| growth_settings(p, h));
-    let impactor = p.impactor.as_ref().map(|i| {
-        crate::physics::impactor::Impactor::new(
-            i.face,
-            i.velocity,
-            i.mass,
-            i.penalty,
-            &particles,
-            &on_boundary,
-            &lumped,
-            dt,
-            0.5 * h,
-        )
-    });
-
-    let mut computes = vec![
-        format!(
-            "momentum: explicit central differences, {} mass",
-            if d.mass == ps::MassKind::Consistent {
-                "consistent (sparse Cholesky, factored once)"
-            } else {
-                "row-sum lumped"
-            }
-        ),
-        format!(
-            "integration: {}",
-            if nodal_integration {
-                "stabilised conforming nodal (SCNI)".to_string()
-            } else {
-                format!(
-                    "Gauss {}x{} per background cell",
-                    d.gauss_order, d.gauss_order
-                )
-            }
-        ),
-        format!("material: {}", material.name()),
-        match &heat {
-            None => "heat: off (no temperature storage)".to_string(),
-            Some(hm) if hm.mode == ps::HeatMode::Adiabatic => {
-                "heat: adiabatic (ΔT = β Δwᵖ/(ρ c_p) at integration points, no global system)"
-                    .to_string()
-            }
-            Some(hm) => format!(
-                "heat: diffusive (ARKODE adaptive IMEX, rtol {:.1e}, faer Cholesky of C + γK; {})",
-                hm.settings.rtol,
-                if hm.only {
-                    "conduction alone, no momentum".to_string()
-                } else {
-                    format!("staggered every {} explicit steps", hm.coupling_steps)
-                }
-            ),
-        },
-        match (&cracks, &growth) {
-            (None, _) => "fracture: off (no enrichment)".to_string(),
-            (Some(c), None) => format!(
-                "fracture: {} cracked particles (step enrichment, lumped enriched mass, crack visibility)",
-                c.len()
-            ),
-            (Some(c), Some(g)) => format!(
-                "fracture: cracking particles, growth checked every {} steps at {} notch tips by {}; {}; {} pre-cracked particles",
-                g.every,
-                g.sites.len(),
-                match g.tensile_strength {
-                    Some(sc) => format!(
-                        "loss of stability or non-local σ₁ ≥ {sc:.3e} Pa (radius {:.3e} m)",
-                        g.averaging_radius
-                    ),
-                    None => "loss of stability".to_string(),
-                },
-                match &g.law {
-                    Some(l) => format!("cohesive t_max {:.3e} Pa, G {:.3e} J/m²", l.strength, l.energy()),
-                    None if g.cut => {
-                        "traction-free, mode-I particles cut their neighbours' shape functions".to_string()
-                    }
-                    None => "traction-free (contact only)".to_string(),
-                },
-                c.len()
-            ),
-        },
-        match &impactor {
-            None => "impactor: none".to_string(),
-            Some(i) => format!(
-                "impactor: rigid, {:.3e} kg/m at {:.3} m/s, penalty contact with {} particles",
-                i.mass, i.speed, i.contacts.len()
-            ),
-        },
-        "implicit solver: none".to_string(),
-    ];
-    if obstructed || sees_cracks {
-        computes.push("visibility criterion near notches/holes".into());
-    }
+    let Quadrature {
+        nodal,
+        rule,
+        nodal_integration,
+        transpose,
+    } = quadrature(p, &dom, &shapes)?;
+    let (material, mut mass) = material_and_mass(p, &rule, &transpose)?;
+    let Loads {
+        tractions,
+        constraints,
+        redundant,
+        quasi_static_rows,
+    } = loads(p, &dom, &shapes, &on_boundary, &nodal, &mut mass)?;
+    let initial_velocity = initial_velocity(p, &particles);
+    let heat = heat_model(p, material.as_ref(), &rule, &transpose, &shapes, &dom)?;
+    let lumped = lumped_mass(p, cracks.is_some(), &rule, &transpose, material.as_ref())?;
+    let Fracture {
+        cracks,
+        growth,
+        stability_every,
+    } = fracture(p, cracks, &lumped, h);
+    let steps = time_steps(p, &rule, &transpose, &mut mass, material.as_ref());
+    let impactor = impactor(p, &particles, &on_boundary, &lumped, steps.dt, h);
     let model = Model {
         on_boundary,
         spacing: h,
@@ -984,16 +786,328 @@ fn build_on(
         quasi_static_rows,
         particles,
         heat,
-        cracks: cracks.map(|mut c| {
-            c.mass = crack_mass;
-            c
-        }),
-        stability_every: p.fracture.stability_every,
+        cracks,
+        stability_every,
         growth,
         impactor,
         body: obstructed.then_some(dom),
     };
-    let info = SceneInfo {
+    let info = scene_info(
+        p,
+        &model,
+        &steps,
+        estimate,
+        redundant.len(),
+        obstructed || sees_cracks,
+    );
+    Ok((model, info))
+}
+
+/// What evaluating MLS shape functions anywhere in the body needs: the
+/// particles, their neighbour grid, the MLS parameters, the visibility
+/// criterion (body and pre-cracks) and the spacing h.
+struct Shapes<'a> {
+    particles: &'a [[f64; 2]],
+    grid: &'a CellGrid,
+    mls: MlsParams,
+    vis: &'a dyn Visibility,
+    h: f64,
+}
+
+/// The MLS parameters (support shape from `discretization.support`, radius
+/// `discretization.dilation` × `particles.spacing`) and the neighbour grid
+/// over the particles with cells of that radius.
+fn support(p: &Problem, particles: &[[f64; 2]], h: f64) -> (MlsParams, CellGrid) {
+    let d = &p.discretization;
+    let mls = MlsParams {
+        shape: match d.support {
+            ps::Support::Circular => SupportShape::Circular,
+            ps::Support::Rectangular => SupportShape::Rectangular,
+        },
+        rho: d.dilation * h,
+    };
+    let grid = CellGrid::new(particles, mls.rho);
+    (mls, grid)
+}
+
+/// Whether the body can block a support (so the visibility test runs):
+/// `geometry.notches` or `geometry.holes` are present, or the outer
+/// boundary is not convex.
+fn obstructed(p: &Problem, dom: &Domain) -> bool {
+    !p.geometry.notches.is_empty() || !p.geometry.holes.is_empty() || !is_convex(dom.outer())
+}
+
+/// The crack set of `fracture.initial_cracks` (their particles are
+/// cracked), or an empty one when `fracture.growth` is on without
+/// pre-cracks; None when the scene has no fracture.
+fn initial_cracks(
+    p: &Problem,
+    particles: &[[f64; 2]],
+    h: f64,
+) -> Option<crate::fracture::CrackSet> {
+    let f = &p.fracture;
+    if f.is_empty() || (f.initial_cracks.is_empty() && !f.growth) {
+        return None;
+    }
+    let segments: Vec<[[f64; 2]; 2]> = f.initial_cracks.iter().map(|c| c.segment).collect();
+    Some(crate::fracture::CrackSet::from_segments(
+        particles, &segments, h,
+    ))
+}
+
+/// The shape tables and the integration rule of [`quadrature`].
+struct Quadrature {
+    nodal: crate::discretization::ShapeTable,
+    rule: crate::discretization::IntegrationRule,
+    nodal_integration: bool,
+    transpose: Transpose,
+}
+
+/// The nodal shape table (shape functions at the particles), the
+/// integration rule with its shape table and the particle → point
+/// transpose: smoothing cells (SCNI) when `discretization.integration` is
+/// nodal, else `discretization.gauss_order` Gauss points per background
+/// cell of `discretization.cell_factor` × h.
+fn quadrature(p: &Problem, dom: &Domain, s: &Shapes) -> Result<Quadrature, BuildError> {
+    let d = &p.discretization;
+    let nodal =
+        build_table(s.particles, s.particles, s.grid, s.mls, s.vis).map_err(BuildError::Mls)?;
+    let nodal_integration = d.integration == ps::Integration::Nodal;
+    let rule = if nodal_integration {
+        let cells = geometry::smoothing_cells(dom, s.particles, s.h).map_err(|error| {
+            BuildError::Geometry {
+                key: "discretization.integration".into(),
+                error,
+            }
+        })?;
+        let bounds: Vec<CellBoundary> = cells
+            .iter()
+            .map(|c| CellBoundary {
+                area: c.area,
+                edges: &c.edges,
+            })
+            .collect();
+        nodal_rule(&bounds, s.particles, &nodal, s.grid, s.mls, s.vis).map_err(BuildError::Mls)?
+    } else {
+        gauss_rule(
+            dom,
+            s.particles,
+            s.grid,
+            s.mls,
+            s.vis,
+            d.cell_factor * s.h,
+            d.gauss_order,
+        )
+        .map_err(BuildError::Mls)?
+    };
+    let transpose = Transpose::new(&rule, s.particles.len());
+    Ok(Quadrature {
+        nodal,
+        rule,
+        nodal_integration,
+        transpose,
+    })
+}
+
+/// The bulk material (`material`, with `heat`) and its mass matrix over
+/// the rule: factored when `discretization.mass` is consistent, row-sum
+/// lumped otherwise.
+fn material_and_mass(
+    p: &Problem,
+    rule: &crate::discretization::IntegrationRule,
+    transpose: &Transpose,
+) -> Result<(Box<dyn Material>, Mass), BuildError> {
+    let material = material(p)?;
+    let mass = Mass::new(
+        rule,
+        transpose,
+        material.density(),
+        p.discretization.mass == ps::MassKind::Consistent,
+    )
+    .map_err(BuildError::Mass)?;
+    Ok((material, mass))
+}
+
+/// The loads and essential conditions of [`loads`].
+struct Loads {
+    tractions: Vec<TractionLoad>,
+    constraints: Constraints,
+    redundant: Vec<Redundant>,
+    quasi_static_rows: Option<Vec<ConstraintRow>>,
+}
+
+/// The traction loads of the `boundary` entries with a traction or a
+/// pressure (along the outward normal), the collocated constraints of the
+/// explicit phase (`boundary`, `symmetry`; redundant rows dropped, `mass`
+/// augmented) and, with `quasi_static`, that phase's deduplicated rows.
+fn loads(
+    p: &Problem,
+    dom: &Domain,
+    s: &Shapes,
+    on_boundary: &[bool],
+    nodal: &crate::discretization::ShapeTable,
+    mass: &mut Mass,
+) -> Result<Loads, BuildError> {
+    let mut tractions = Vec::new();
+    for bc in &p.boundary {
+        let traction = match &bc.kind {
+            ps::BoundaryKind::Traction { traction } => *traction,
+            ps::BoundaryKind::Pressure { pressure } => {
+                let n = outward_normal(dom, bc.segment);
+                [-pressure * n[0], -pressure * n[1]]
+            }
+            _ => continue,
+        };
+        let force = assemble_traction(bc.segment, traction, s.h, s.particles, s.grid, s.mls, s.vis)
+            .map_err(BuildError::Mls)?;
+        tractions.push(TractionLoad {
+            force,
+            ramp: bc.ramp_time,
+        });
+    }
+    let rows = constraint_rows(p, s.particles, on_boundary, s.h, Phase::Explicit)?;
+    let quasi_static_rows = match &p.quasi_static {
+        Some(_) => Some(dedupe_rows(constraint_rows(
+            p,
+            s.particles,
+            on_boundary,
+            s.h,
+            Phase::QuasiStatic,
+        )?)),
+        None => None,
+    };
+    let (constraints, redundant) =
+        Constraints::new(rows, nodal, mass).map_err(BuildError::Factor)?;
+    Ok(Loads {
+        tractions,
+        constraints,
+        redundant,
+        quasi_static_rows,
+    })
+}
+
+/// The initial velocity coefficients from `initial_velocity`: v_I = v0 for
+/// the particles in each entry's region (exact for a uniform field by the
+/// partition of unity; a later entry wins), zero elsewhere.
+fn initial_velocity(p: &Problem, particles: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut initial_velocity = vec![[0.0; 2]; particles.len()];
+    for iv in &p.initial_velocity {
+        for (i, x) in particles.iter().enumerate() {
+            let inside = match iv.region {
+                None => true,
+                Some([lo, hi]) => x[0] >= lo[0] && x[0] <= hi[0] && x[1] >= lo[1] && x[1] <= hi[1],
+            };
+            if inside {
+                initial_velocity[i] = iv.velocity;
+            }
+        }
+    }
+    initial_velocity
+}
+
+/// The row-sum lumped mass of each particle, m_J (S² = 1), which the
+/// enriched unknowns of cracked particles and the impactor's contacts use;
+/// empty when the scene has neither (`fracture`, `impactor`).
+fn lumped_mass(
+    p: &Problem,
+    cracked: bool,
+    rule: &crate::discretization::IntegrationRule,
+    transpose: &Transpose,
+    material: &dyn Material,
+) -> Result<Vec<f64>, BuildError> {
+    if cracked || p.impactor.is_some() {
+        crate::solver::mass::lumped(rule, transpose, material.density()).map_err(BuildError::Mass)
+    } else {
+        Ok(Vec::new())
+    }
+}
+
+/// The fracture part of the model, from [`fracture`].
+struct Fracture {
+    cracks: Option<crate::fracture::CrackSet>,
+    growth: Option<crate::fracture::GrowthSettings>,
+    stability_every: usize,
+}
+
+/// The crack set with the lumped mass of its enriched unknowns, the growth
+/// settings when `fracture.growth` is on ([`growth_settings`]) and the
+/// steps between material-stability checks (`fracture.stability_every`).
+fn fracture(
+    p: &Problem,
+    cracks: Option<crate::fracture::CrackSet>,
+    lumped: &[f64],
+    h: f64,
+) -> Fracture {
+    Fracture {
+        cracks: cracks.map(|mut c| {
+            c.mass = c.particles.iter().map(|&i| lumped[i]).collect();
+            c
+        }),
+        growth: p.fracture.growth.then(|| growth_settings(p, h)),
+        stability_every: p.fracture.stability_every,
+    }
+}
+
+/// The stable step and the step count of [`time_steps`].
+struct Steps {
+    stable: StableStep,
+    dt: f64,
+    steps: usize,
+}
+
+/// The critical step (power iteration on the mass and stiffness), the step
+/// used (`time.safety` × critical) and the steps to `time.end`.
+fn time_steps(
+    p: &Problem,
+    rule: &crate::discretization::IntegrationRule,
+    transpose: &Transpose,
+    mass: &mut Mass,
+    material: &dyn Material,
+) -> Steps {
+    let stable = stable_step(rule, transpose, mass, material.lame(), 1e-4, 400);
+    let dt = p.time.safety * stable.dt_critical;
+    let steps = (p.time.end / dt).ceil() as usize;
+    Steps { stable, dt, steps }
+}
+
+/// The rigid impactor of `impactor` (face, velocity, mass, penalty) in
+/// contact with the boundary particles within h/2 of its face, each with
+/// the penalty stiffness κ m_J/dt² (so it follows the step); None without
+/// one.
+fn impactor(
+    p: &Problem,
+    particles: &[[f64; 2]],
+    on_boundary: &[bool],
+    lumped: &[f64],
+    dt: f64,
+    h: f64,
+) -> Option<crate::physics::impactor::Impactor> {
+    p.impactor.as_ref().map(|i| {
+        crate::physics::impactor::Impactor::new(
+            i.face,
+            i.velocity,
+            i.mass,
+            i.penalty,
+            particles,
+            on_boundary,
+            lumped,
+            dt,
+            0.5 * h,
+        )
+    })
+}
+
+/// The summary of the built model: `meta.title`, counts, the stable step,
+/// memory and what it computes ([`computes`]).
+fn scene_info(
+    p: &Problem,
+    model: &Model,
+    steps: &Steps,
+    estimate: u64,
+    redundant: usize,
+    visibility: bool,
+) -> SceneInfo {
+    SceneInfo {
         title: p.meta.title.clone(),
         particles: model.n(),
         boundary_particles: model.on_boundary.iter().filter(|&&b| b).count(),
@@ -1001,31 +1115,127 @@ fn build_on(
         neighbours_per_particle: model.nodal.mean_row_len(),
         neighbours_per_point: model.rule.shapes.mean_row_len(),
         area: model.rule.area(),
-        dt_critical: step.dt_critical,
-        power_iterations: step.iterations,
-        power_change: step.last_change,
-        dt,
-        steps,
+        dt_critical: steps.stable.dt_critical,
+        power_iterations: steps.stable.iterations,
+        power_change: steps.stable.last_change,
+        dt: steps.dt,
+        steps: steps.steps,
         memory_bytes: model.bytes(),
         memory_estimate: estimate,
         constraint_rows: model.constraints.len(),
-        redundant_rows: redundant.len(),
-        wave_speeds: wave,
-        computes: {
-            computes.push(format!(
-                "constraints: {} rows (collocated multipliers)",
-                model.constraints.len()
-            ));
-            if p.time.adaptive {
-                computes.push(
-                    "adaptive time step: dt = min(dt, safety x dt_critical x min principal stretch) before every step"
-                        .into(),
-                );
+        redundant_rows: redundant,
+        wave_speeds: crate::material::wave_speeds(model.material.as_ref()),
+        computes: computes(p, model, visibility),
+    }
+}
+
+/// What the model computes, one line per part (momentum, integration,
+/// material, heat, fracture, impactor, visibility when `visibility`,
+/// constraints, adaptive step with `time.adaptive`).
+fn computes(p: &Problem, model: &Model, visibility: bool) -> Vec<String> {
+    let d = &p.discretization;
+    let mut computes = vec![
+        format!(
+            "momentum: explicit central differences, {} mass",
+            if d.mass == ps::MassKind::Consistent {
+                "consistent (sparse Cholesky, factored once)"
+            } else {
+                "row-sum lumped"
             }
-            computes
+        ),
+        format!(
+            "integration: {}",
+            if model.nodal_integration {
+                "stabilised conforming nodal (SCNI)".to_string()
+            } else {
+                format!(
+                    "Gauss {}x{} per background cell",
+                    d.gauss_order, d.gauss_order
+                )
+            }
+        ),
+        format!("material: {}", model.material.name()),
+        heat_line(model.heat.as_ref()),
+        fracture_line(model.cracks.as_ref(), model.growth.as_ref()),
+        match &model.impactor {
+            None => "impactor: none".to_string(),
+            Some(i) => format!(
+                "impactor: rigid, {:.3e} kg/m at {:.3} m/s, penalty contact with {} particles",
+                i.mass,
+                i.speed,
+                i.contacts.len()
+            ),
         },
-    };
-    Ok((model, info))
+        "implicit solver: none".to_string(),
+    ];
+    if visibility {
+        computes.push("visibility criterion near notches/holes".into());
+    }
+    computes.push(format!(
+        "constraints: {} rows (collocated multipliers)",
+        model.constraints.len()
+    ));
+    if p.time.adaptive {
+        computes.push(
+            "adaptive time step: dt = min(dt, safety x dt_critical x min principal stretch) before every step"
+                .into(),
+        );
+    }
+    computes
+}
+
+/// The heat line of [`computes`].
+fn heat_line(heat: Option<&crate::model::HeatModel>) -> String {
+    match heat {
+        None => "heat: off (no temperature storage)".to_string(),
+        Some(hm) if hm.mode == ps::HeatMode::Adiabatic => {
+            "heat: adiabatic (ΔT = β Δwᵖ/(ρ c_p) at integration points, no global system)"
+                .to_string()
+        }
+        Some(hm) => format!(
+            "heat: diffusive (ARKODE adaptive IMEX, rtol {:.1e}, faer Cholesky of C + γK; {})",
+            hm.settings.rtol,
+            if hm.only {
+                "conduction alone, no momentum".to_string()
+            } else {
+                format!("staggered every {} explicit steps", hm.coupling_steps)
+            }
+        ),
+    }
+}
+
+/// The fracture line of [`computes`].
+fn fracture_line(
+    cracks: Option<&crate::fracture::CrackSet>,
+    growth: Option<&crate::fracture::GrowthSettings>,
+) -> String {
+    match (cracks, growth) {
+        (None, _) => "fracture: off (no enrichment)".to_string(),
+        (Some(c), None) => format!(
+            "fracture: {} cracked particles (step enrichment, lumped enriched mass, crack visibility)",
+            c.len()
+        ),
+        (Some(c), Some(g)) => format!(
+            "fracture: cracking particles, growth checked every {} steps at {} notch tips by {}; {}; {} pre-cracked particles",
+            g.every,
+            g.sites.len(),
+            match g.tensile_strength {
+                Some(sc) => format!(
+                    "loss of stability or non-local σ₁ ≥ {sc:.3e} Pa (radius {:.3e} m)",
+                    g.averaging_radius
+                ),
+                None => "loss of stability".to_string(),
+            },
+            match &g.law {
+                Some(l) => format!("cohesive t_max {:.3e} Pa, G {:.3e} J/m²", l.strength, l.energy()),
+                None if g.cut => {
+                    "traction-free, mode-I particles cut their neighbours' shape functions".to_string()
+                }
+                None => "traction-free (contact only)".to_string(),
+            },
+            c.len()
+        ),
+    }
 }
 
 /// Distance, in spacings, below which two mutually visible particles next to the
@@ -1116,19 +1326,18 @@ pub fn base_temperature(p: &Problem) -> f64 {
     })
 }
 
-/// The heat part of the model (None when heat is off).
-#[allow(clippy::too_many_arguments)]
+/// The heat part of the model from `heat` (None when `heat.mode` is off):
+/// the thermal constants, the initial temperature at the integration
+/// points and, when diffusive, the assembled capacity and conduction
+/// system with `heat.boundary` (Nitsche factor `heat.nitsche`) and the
+/// IMEX settings.
 fn heat_model(
     p: &Problem,
     material: &dyn Material,
     rule: &crate::discretization::IntegrationRule,
     tr: &Transpose,
-    particles: &[[f64; 2]],
-    grid: &crate::discretization::CellGrid,
-    mls: MlsParams,
-    vis: &dyn Visibility,
+    s: &Shapes,
     dom: &Domain,
-    h: f64,
 ) -> Result<Option<crate::model::HeatModel>, BuildError> {
     use crate::physics::heat::{self, ShapeContext, ThermalBoundary, ThermalConstants};
     let hp = &p.heat;
@@ -1176,11 +1385,11 @@ fn heat_model(
             .collect();
         let inside = |x: [f64; 2]| dom.contains(x);
         let ctx = ShapeContext {
-            particles,
-            grid,
-            mls,
-            vis,
-            spacing: h,
+            particles: s.particles,
+            grid: s.grid,
+            mls: s.mls,
+            vis: s.vis,
+            spacing: s.h,
             body: &inside,
         };
         Some(
