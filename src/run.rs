@@ -1016,11 +1016,11 @@ enum Payload {
     /// After a converged load step of the quasi-static phase: Newton's
     /// committed state and the snapshots written so far.
     QuasiStatic {
-        newton: crate::solver::newton::NewtonState,
+        newton: Box<crate::solver::newton::NewtonState>,
         entries: Vec<(f64, String)>,
     },
     /// During the explicit phase.
-    Explicit(Checkpoint),
+    Explicit(Box<Checkpoint>),
 }
 
 /// The explicit phase's checkpoint.
@@ -1054,6 +1054,7 @@ fn save_checkpoint(
         driver: &'a DriverState,
     }
     #[derive(serde::Serialize)]
+    #[allow(clippy::large_enum_variant)]
     enum PayloadRef<'a> {
         #[allow(dead_code)]
         QuasiStatic,
@@ -1206,7 +1207,7 @@ pub fn run_prepared(
     let (resume_explicit, resume_quasi_static) = match resume {
         Some((Payload::Explicit(c), path)) => (Some((c, path)), None),
         Some((Payload::QuasiStatic { newton, entries }, path)) => {
-            (None, Some((newton, entries, path)))
+            (None, Some((*newton, entries, path)))
         }
         None => (None, None),
     };
@@ -1851,7 +1852,7 @@ fn preload(
         if let Some(hash) = checkpoints {
             let step = n.stats.steps.last().map_or(0, |s| s.step);
             let c = Payload::QuasiStatic {
-                newton: n.state(step),
+                newton: Box::new(n.state(step)),
                 entries: series.entries().to_vec(),
             };
             let written =

@@ -81,8 +81,6 @@ pub enum BuildError {
     Material(String),
     /// The heat system could not be set up.
     Heat(String),
-    /// The run cannot be resumed from a checkpoint (the message says why).
-    Restart(String),
     /// The scene would need more memory than is available.
     Memory {
         /// Estimated bytes.
@@ -104,7 +102,6 @@ impl std::fmt::Display for BuildError {
             BuildError::Factor(e) => write!(f, "{e}"),
             BuildError::Material(e) => write!(f, "material: {e}"),
             BuildError::Heat(e) => write!(f, "heat: {e}"),
-            BuildError::Restart(e) => write!(f, "{e}"),
             BuildError::EmptyBoundary { key } => write!(
                 f,
                 "{key}: selects no boundary particle (is the segment on the boundary? raise its tolerance)"
