@@ -1161,21 +1161,9 @@ pub fn run_prepared(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(&p.output.dir));
-    if opts.restart {
-        check_restart_target(&out)?;
-    }
-    std::fs::create_dir_all(&out).map_err(|e| {
-        RunError::Output(output::OutputError::io(&out, "create the output folder", e))
-    })?;
     // Held until `run` returns: a second run into the same folder, or a
     // --force into a folder whose run is going, is refused.
-    let _lock = lock_output(&out)?;
-    if !opts.restart && out.join("particles.pvd").exists() && !opts.force {
-        return Err(RunError::OutputExists(out));
-    }
-    if !opts.restart {
-        clear_result(&out);
-    }
+    let _lock = open_output(&out, opts)?;
     let hash = crate::checkpoint::problem_hash(p);
     let t0 = Instant::now();
     let (model, info) = scene::build_prepared(p, prepared).map_err(RunError::Build)?;
@@ -1188,145 +1176,279 @@ pub fn run_prepared(
     if model.heat.as_ref().is_some_and(|h| h.only) {
         return run_conduction(p, opts, model, info, &out, t0);
     }
-    let csv_path = out.join("energies.csv");
-    const COLUMNS: [&str; 6] = [
-        "time", "kinetic", "internal", "external", "total", "balance",
-    ];
     let resume = if opts.restart {
-        let (c, path) = read_checkpoint(&out, hash, opts.verbose)?;
-        Some((c, path))
+        Some(read_checkpoint(&out, hash, opts.verbose)?)
     } else {
         None
     };
-    let refused = |path: &Path, reason: String| {
+    let mut run = match resume {
+        Some((Payload::Explicit(c), path)) => {
+            resume_explicit(p, &out, model, &info, *c, &path, opts)?
+        }
+        Some((Payload::QuasiStatic { newton, entries }, path)) => start(
+            p,
+            &out,
+            hash,
+            model,
+            &info,
+            Some((*newton, entries, path)),
+            opts,
+        )?,
+        None => start(p, &out, hash, model, &info, None, opts)?,
+    };
+    let setup_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let start_step = run.solver.state.step;
+    let failure = time_loop(p, opts, &out, hash, &info, &mut run)?;
+    let timing = Timing {
+        setup_seconds,
+        loop_seconds: t1.elapsed().as_secs_f64(),
+        steps: (run.solver.state.step - start_step).max(1),
+    };
+    finish(p, &out, &info, run, failure, timing)
+}
+
+/// The columns of energies.csv.
+const COLUMNS: [&str; 6] = [
+    "time", "kinetic", "internal", "external", "total", "balance",
+];
+
+/// A run in its explicit phase: the solver, the series and histories it
+/// writes, and the driver's state.
+struct Running {
+    solver: Explicit,
+    series: PvdSeries,
+    csv: CsvSeries,
+    heat_csv: Option<CsvSeries>,
+    d: DriverState,
+}
+
+/// Wall times of a run (for timing.json).
+struct Timing {
+    setup_seconds: f64,
+    loop_seconds: f64,
+    /// Steps taken in this process.
+    steps: usize,
+}
+
+/// Phase 1: the output folder. A restart's folder must be one whose run
+/// has not ended; a fresh run refuses an existing result unless `--force`
+/// (whose old files are then removed). Returns the folder's lock.
+fn open_output(out: &Path, opts: &RunOptions) -> Result<std::fs::File, RunError> {
+    if opts.restart {
+        check_restart_target(out)?;
+    }
+    std::fs::create_dir_all(out).map_err(|e| {
+        RunError::Output(output::OutputError::io(out, "create the output folder", e))
+    })?;
+    let lock = lock_output(out)?;
+    if !opts.restart && out.join("particles.pvd").exists() && !opts.force {
+        return Err(RunError::OutputExists(out.to_path_buf()));
+    }
+    if !opts.restart {
+        clear_result(out);
+    }
+    Ok(lock)
+}
+
+/// Phase 2a: resume the explicit phase from a checkpoint. A preloaded
+/// scene restarts in its explicit phase: the solver is set up as after a
+/// preload (tractions at full value), then every value comes from the
+/// checkpoint; the folder is verified against it first.
+fn resume_explicit(
+    p: &Problem,
+    out: &Path,
+    model: Model,
+    info: &SceneInfo,
+    c: Checkpoint,
+    path: &Path,
+    opts: &RunOptions,
+) -> Result<Running, RunError> {
+    let preloaded = p.quasi_static.as_ref().map(|_| (Vec::new(), Vec::new()));
+    let mut solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, preloaded)
+        .map_err(|e| RunError::Numerical(e, out.to_path_buf()))?;
+    solver.restore(c.state, c.model, c.heat).map_err(|reason| {
         RunError::Checkpoint(crate::checkpoint::CheckpointError::Invalid {
             path: path.to_path_buf(),
             reason,
         })
+    })?;
+    let d = c.driver;
+    verify_folder(out, &d, solver.model.cracks.is_some())?;
+    if opts.verbose {
+        eprintln!(
+            "cpm: resuming from {} (step {}, t = {:.4e} s)",
+            path.display(),
+            solver.state.step,
+            solver.state.time
+        );
+    }
+    let series = PvdSeries::from_entries(out, "particles", d.entries.clone());
+    let csv = CsvSeries::resume(
+        &out.join("energies.csv"),
+        COLUMNS.len(),
+        d.csv_rows,
+        d.csv_len,
+    )?;
+    let heat_csv = match &solver.model.heat {
+        None => None,
+        Some(_) => Some(CsvSeries::resume(
+            &out.join("heat.csv"),
+            HEAT_COLUMNS.len(),
+            d.heat_rows,
+            d.heat_len,
+        )?),
     };
-    let (resume_explicit, resume_quasi_static) = match resume {
-        Some((Payload::Explicit(c), path)) => (Some((c, path)), None),
-        Some((Payload::QuasiStatic { newton, entries }, path)) => {
-            (None, Some((*newton, entries, path)))
+    Ok(Running {
+        solver,
+        series,
+        csv,
+        heat_csv,
+        d,
+    })
+}
+
+/// A quasi-static checkpoint: Newton's committed state, the snapshots
+/// written so far, and the file it came from.
+type QuasiStaticResume = (
+    crate::solver::newton::NewtonState,
+    Vec<(f64, String)>,
+    PathBuf,
+);
+
+/// Phase 2b: start the run: the quasi-static phase if the scene has one
+/// (continued from its checkpoint's load step when `resume` holds one,
+/// with the snapshots written so far), then the explicit phase at t = 0
+/// with its first snapshot and histories.
+fn start(
+    p: &Problem,
+    out: &Path,
+    hash: u64,
+    model: Model,
+    info: &SceneInfo,
+    resume: Option<QuasiStaticResume>,
+    opts: &RunOptions,
+) -> Result<Running, RunError> {
+    let (mut series, newton) = match resume {
+        Some((newton, entries, path)) => {
+            verify_entries(out, &entries, false)?;
+            if opts.verbose {
+                eprintln!(
+                    "cpm: resuming from {} (quasi-static load step {})",
+                    path.display(),
+                    newton.step
+                );
+            }
+            (
+                PvdSeries::from_entries(out, "particles", entries),
+                Some((newton, path)),
+            )
         }
-        None => (None, None),
+        None => (PvdSeries::new(out, "particles"), None),
     };
-    let (mut solver, mut series, mut csv, mut d) = if let Some((c, path)) = resume_explicit {
-        // A preloaded scene restarts in its explicit phase: the solver is set
-        // up as after a preload (tractions at full value), then every value
-        // comes from the checkpoint.
-        let preloaded = p.quasi_static.as_ref().map(|_| (Vec::new(), Vec::new()));
-        let mut solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, preloaded)
-            .map_err(|e| RunError::Numerical(e, out.clone()))?;
-        solver
-            .restore(c.state, c.model, c.heat)
-            .map_err(|reason| refused(&path, reason))?;
-        let d = c.driver;
-        verify_folder(&out, &d, solver.model.cracks.is_some())?;
-        if opts.verbose {
-            eprintln!(
-                "cpm: resuming from {} (step {}, t = {:.4e} s)",
-                path.display(),
-                solver.state.step,
-                solver.state.time
-            );
-        }
-        let series = PvdSeries::from_entries(&out, "particles", d.entries.clone());
-        let csv = CsvSeries::resume(&csv_path, COLUMNS.len(), d.csv_rows, d.csv_len)?;
-        (solver, series, csv, d)
-    } else {
-        // A restart in the quasi-static phase continues it from the
-        // checkpoint's load step, with the snapshots written so far.
-        let (mut series, newton) = match resume_quasi_static {
-            Some((newton, entries, path)) => {
-                verify_entries(&out, &entries, false)?;
-                if opts.verbose {
-                    eprintln!(
-                        "cpm: resuming from {} (quasi-static load step {})",
-                        path.display(),
-                        newton.step
-                    );
-                }
-                (
-                    PvdSeries::from_entries(&out, "particles", entries),
-                    Some((newton, path)),
-                )
-            }
-            None => (PvdSeries::new(&out, "particles"), None),
-        };
-        let checkpoints =
-            (p.output.checkpoint_every > 0 || p.output.checkpoint_interval > 0.0).then_some(hash);
-        let (model, state, quasi_static) = match &p.quasi_static {
-            Some(q) => {
-                let (pre, summary) = preload(
-                    p,
-                    q,
-                    model,
-                    &mut series,
-                    &out,
-                    opts.verbose,
-                    checkpoints,
-                    newton,
-                )?;
-                (pre.model, Some((pre.u, pre.history)), Some(summary))
-            }
-            None => (model, None, None),
-        };
-        let solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, state)
-            .map_err(|e| RunError::Numerical(e, out.clone()))?;
-        let csv = CsvSeries::create(&csv_path, &COLUMNS)?;
-        // After a preload, its last load step (λ = 1, t = 0) is the t = 0 snapshot.
-        if quasi_static.is_none() {
-            write_snapshot(
+    let checkpoints =
+        (p.output.checkpoint_every > 0 || p.output.checkpoint_interval > 0.0).then_some(hash);
+    let (model, state, quasi_static) = match &p.quasi_static {
+        Some(q) => {
+            let (pre, summary) = preload(
                 p,
-                &solver.model,
+                q,
+                model,
                 &mut series,
-                0.0,
-                &solver.state.u,
-                &solver.state.v,
-                &solver.state.points.out,
-                &extras(
-                    &solver.model,
-                    Some(&solver.thermal),
-                    solver.history(),
-                    &solver.state.stability,
-                ),
-                crack_dofs(&solver),
+                out,
+                opts.verbose,
+                checkpoints,
+                newton,
             )?;
+            (pre.model, Some((pre.u, pre.history)), Some(summary))
         }
-        let d = DriverState {
-            next_out: if p.output.interval > 0.0 {
-                p.output.interval
-            } else {
-                f64::INFINITY
-            },
-            next_checkpoint_time: if p.output.checkpoint_interval > 0.0 {
-                p.output.checkpoint_interval
-            } else {
-                f64::INFINITY
-            },
-            max_balance: 0.0,
-            csv_rows: 0,
-            csv_len: 0,
-            heat_rows: 0,
-            heat_len: 0,
-            csv_hash: 0,
-            heat_hash: 0,
-            entries: Vec::new(),
-            quasi_static: quasi_static.map(|v| v.to_string()),
-        };
-        (solver, series, csv, d)
+        None => (model, None, None),
     };
-    let setup_seconds = t0.elapsed().as_secs_f64();
-    let t1 = Instant::now();
-    let start_step = solver.state.step;
+    let solver = Explicit::from_state(model, info.dt, p.time.energy_tolerance, state)
+        .map_err(|e| RunError::Numerical(e, out.to_path_buf()))?;
+    let csv = CsvSeries::create(&out.join("energies.csv"), &COLUMNS)?;
+    // After a preload, its last load step (λ = 1, t = 0) is the t = 0 snapshot.
+    if quasi_static.is_none() {
+        snapshot_now(p, &solver, &mut series)?;
+    }
+    let heat_csv = match &solver.model.heat {
+        None => None,
+        Some(_) => Some(CsvSeries::create(&out.join("heat.csv"), &HEAT_COLUMNS)?),
+    };
+    let first = |interval: f64| {
+        if interval > 0.0 {
+            interval
+        } else {
+            f64::INFINITY
+        }
+    };
+    let d = DriverState {
+        next_out: first(p.output.interval),
+        next_checkpoint_time: first(p.output.checkpoint_interval),
+        max_balance: 0.0,
+        csv_rows: 0,
+        csv_len: 0,
+        heat_rows: 0,
+        heat_len: 0,
+        csv_hash: 0,
+        heat_hash: 0,
+        entries: Vec::new(),
+        quasi_static: quasi_static.map(|v| v.to_string()),
+    };
+    Ok(Running {
+        solver,
+        series,
+        csv,
+        heat_csv,
+        d,
+    })
+}
+
+/// The snapshot of the solver's current state at its time.
+fn snapshot_now(p: &Problem, solver: &Explicit, series: &mut PvdSeries) -> Result<(), RunError> {
+    write_snapshot(
+        p,
+        &solver.model,
+        series,
+        solver.state.time,
+        &solver.state.u,
+        &solver.state.v,
+        &solver.state.points.out,
+        &extras(
+            &solver.model,
+            Some(&solver.thermal),
+            solver.history(),
+            &solver.state.stability,
+        ),
+        crack_dofs(solver),
+    )?;
+    Ok(())
+}
+
+/// Phase 3: the explicit time loop, with the histories, snapshots,
+/// checkpoints and the interrupt. Returns the numerical failure that
+/// stopped it, if one did.
+fn time_loop(
+    p: &Problem,
+    opts: &RunOptions,
+    out: &Path,
+    hash: u64,
+    info: &SceneInfo,
+    run: &mut Running,
+) -> Result<Option<NumericalFailure>, RunError> {
+    let Running {
+        solver,
+        series,
+        csv,
+        heat_csv,
+        d,
+    } = run;
     let bar = if opts.progress {
         Some(progress_bar(info.steps))
     } else {
         None
     };
     let log_every = (info.steps / 10).max(1);
-    let mut failure: Option<NumericalFailure> = None;
     // A static scene (`quasi_static.only`) has no explicit phase.
     let explicit_steps = if p.quasi_static.as_ref().is_some_and(|q| q.only) {
         0
@@ -1349,61 +1471,16 @@ pub fn run_prepared(
             s.state.step >= explicit_steps
         }
     };
-    let mut heat_csv = match (&solver.model.heat, opts.restart) {
-        (None, _) => None,
-        (Some(_), false) => Some(CsvSeries::create(&out.join("heat.csv"), &HEAT_COLUMNS)?),
-        (Some(_), true) => Some(CsvSeries::resume(
-            &out.join("heat.csv"),
-            HEAT_COLUMNS.len(),
-            d.heat_rows,
-            d.heat_len,
-        )?),
-    };
-    while !finished(&solver) {
+    while !finished(solver) {
         if let Err(e) = solver.step() {
-            failure = Some(e);
-            break;
+            return Ok(Some(e));
         }
-        let e = solver.state.energies;
-        if solver.state.step > 1 && solver.energy_scale() > 0.0 {
-            d.max_balance = d.max_balance.max(e.balance() / solver.energy_scale());
-        }
-        if solver.state.step % p.output.history_every == 0 && solver.state.step > 1 {
-            csv.row(&[
-                e.time,
-                e.kinetic,
-                e.internal,
-                e.external,
-                e.total(),
-                e.balance(),
-            ])?;
-        }
-        if let Some(h) = heat_csv.as_mut() {
-            if solver.state.step % p.output.history_every == 0 {
-                h.row(&heat_row(&solver))?;
-            }
-        }
-        if solver.state.time >= d.next_out - 0.5 * solver.state.dt && !finished(&solver) {
+        record_histories(p, solver, csv, heat_csv, d)?;
+        if solver.state.time >= d.next_out - 0.5 * solver.state.dt && !finished(solver) {
             if let Err(e) = solver.sync_heat() {
-                failure = Some(e);
-                break;
+                return Ok(Some(e));
             }
-            write_snapshot(
-                p,
-                &solver.model,
-                &mut series,
-                solver.state.time,
-                &solver.state.u,
-                &solver.state.v,
-                &solver.state.points.out,
-                &extras(
-                    &solver.model,
-                    Some(&solver.thermal),
-                    solver.history(),
-                    &solver.state.stability,
-                ),
-                crack_dofs(&solver),
-            )?;
+            snapshot_now(p, solver, series)?;
             d.next_out += p.output.interval;
         }
         let by_steps =
@@ -1413,17 +1490,8 @@ pub fn run_prepared(
             d.next_checkpoint_time += p.output.checkpoint_interval;
         }
         let stop = interrupted();
-        if (by_steps || by_time || stop) && !finished(&solver) {
-            d.csv_rows = csv.rows();
-            d.csv_len = csv.flushed_len()?;
-            d.csv_hash = prefix_hash(&out.join("energies.csv.partial"), d.csv_len).unwrap_or(0);
-            if let Some(h) = heat_csv.as_mut() {
-                d.heat_rows = h.rows();
-                d.heat_len = h.flushed_len()?;
-                d.heat_hash = prefix_hash(&out.join("heat.csv.partial"), d.heat_len).unwrap_or(0);
-            }
-            d.entries = series.entries().to_vec();
-            let path = save_checkpoint(&out, hash, &mut solver, &d)?;
+        if (by_steps || by_time || stop) && !finished(solver) {
+            let path = checkpoint_now(out, hash, solver, series, csv, heat_csv, d)?;
             if stop {
                 if let Some(b) = &bar {
                     b.abandon();
@@ -1437,7 +1505,7 @@ pub fn run_prepared(
                     step: solver.state.step,
                     time: solver.state.time,
                     checkpoint: Some(path),
-                    out: out.clone(),
+                    out: out.to_path_buf(),
                     resume,
                 });
             }
@@ -1455,6 +1523,83 @@ pub fn run_prepared(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    Ok(None)
+}
+
+/// Writes a checkpoint: the histories flushed and their lengths and bytes
+/// hashes recorded (a restart verifies the folder against them), the
+/// series' entries, then the solver's state.
+fn checkpoint_now(
+    out: &Path,
+    hash: u64,
+    solver: &mut Explicit,
+    series: &PvdSeries,
+    csv: &mut CsvSeries,
+    heat_csv: &mut Option<CsvSeries>,
+    d: &mut DriverState,
+) -> Result<PathBuf, RunError> {
+    d.csv_rows = csv.rows();
+    d.csv_len = csv.flushed_len()?;
+    d.csv_hash = prefix_hash(&out.join("energies.csv.partial"), d.csv_len).unwrap_or(0);
+    if let Some(h) = heat_csv.as_mut() {
+        d.heat_rows = h.rows();
+        d.heat_len = h.flushed_len()?;
+        d.heat_hash = prefix_hash(&out.join("heat.csv.partial"), d.heat_len).unwrap_or(0);
+    }
+    d.entries = series.entries().to_vec();
+    save_checkpoint(out, hash, solver, d)
+}
+
+/// After a step: the balance monitor's maximum, and the rows of
+/// energies.csv and heat.csv every `output.history_every` steps.
+fn record_histories(
+    p: &Problem,
+    solver: &Explicit,
+    csv: &mut CsvSeries,
+    heat_csv: &mut Option<CsvSeries>,
+    d: &mut DriverState,
+) -> Result<(), RunError> {
+    let e = solver.state.energies;
+    let step = solver.state.step;
+    if step > 1 && solver.energy_scale() > 0.0 {
+        d.max_balance = d.max_balance.max(e.balance() / solver.energy_scale());
+    }
+    if step.is_multiple_of(p.output.history_every) && step > 1 {
+        csv.row(&[
+            e.time,
+            e.kinetic,
+            e.internal,
+            e.external,
+            e.total(),
+            e.balance(),
+        ])?;
+    }
+    if let Some(h) = heat_csv.as_mut() {
+        if step.is_multiple_of(p.output.history_every) {
+            h.row(&heat_row(solver))?;
+        }
+    }
+    Ok(())
+}
+
+/// Phase 4: the end of a run: the heat brought up to the end time, the
+/// last snapshot (after a failure: the last good state, and no snapshot
+/// after it), the histories closed, cracks.csv and the summary.
+fn finish(
+    p: &Problem,
+    out: &Path,
+    info: &SceneInfo,
+    run: Running,
+    mut failure: Option<NumericalFailure>,
+    timing: Timing,
+) -> Result<RunReport, RunError> {
+    let Running {
+        mut solver,
+        mut series,
+        csv,
+        mut heat_csv,
+        d,
+    } = run;
     if failure.is_none() {
         if let Err(e) = solver.sync_heat() {
             failure = Some(e);
@@ -1464,9 +1609,7 @@ pub fn run_prepared(
         h.row(&heat_row(&solver))?;
         h.finish()?;
     }
-    let loop_seconds = t1.elapsed().as_secs_f64();
-    let steps_here = (solver.state.step - start_step).max(1);
-    let report = |snapshots: usize| RunReport {
+    let report = |solver: &Explicit, snapshots: usize| RunReport {
         scene: info.clone(),
         steps: solver.state.step,
         time: solver.state.time,
@@ -1481,114 +1624,111 @@ pub fn run_prepared(
         },
         dt_final: solver.state.dt_control,
         min_stretch: solver.state.min_stretch,
-        setup_seconds,
-        loop_seconds,
-        ns_per_particle_step: loop_seconds * 1e9 / (steps_here as f64 * info.particles as f64),
+        setup_seconds: timing.setup_seconds,
+        loop_seconds: timing.loop_seconds,
+        ns_per_particle_step: timing.loop_seconds * 1e9
+            / (timing.steps as f64 * info.particles as f64),
         snapshots,
-        out: out.clone(),
+        out: out.to_path_buf(),
         quasi_static: d
             .quasi_static
             .as_ref()
             .and_then(|t| serde_json::from_str(t).ok()),
-        heat: heat_summary(&solver),
-        fracture: fracture_summary(&solver),
+        heat: heat_summary(solver),
+        fracture: fracture_summary(solver),
     };
     match failure {
         None => {
             // The final state (unless it is already the last snapshot: a
             // static scene ends at its last load step).
             if solver.state.step > 0 || series.entries().is_empty() {
-                let points = solver.state.points.out.clone();
-                write_snapshot(
-                    p,
-                    &solver.model,
-                    &mut series,
-                    solver.state.time,
-                    &solver.state.u,
-                    &solver.state.v,
-                    &points,
-                    &extras(
-                        &solver.model,
-                        Some(&solver.thermal),
-                        solver.history(),
-                        &solver.state.stability,
-                    ),
-                    crack_dofs(&solver),
-                )?;
+                snapshot_now(p, &solver, &mut series)?;
             }
             csv.finish()?;
-            write_cracks_csv(&out, &solver)?;
-            let r = report(series.entries().len());
-            write_summary(&out, &r, "completed", None)?;
+            write_cracks_csv(out, &solver)?;
+            let r = report(&solver, series.entries().len());
+            write_summary(out, &r, "completed", None)?;
             Ok(r)
         }
         Some(failure) => {
-            // Last good state: the step before the failure (unless it is
-            // already the last snapshot of the series).
-            // (dt_prev: the step that led to u_prev, which an adaptive
-            // control may already have replaced in dt.)
-            let t_good = solver.state.time
-                - if solver.state.step > 0 {
-                    solver.dt_prev()
-                } else {
-                    0.0
-                };
-            // Snapshots written after the last good state (the monitor flags
-            // a state one step after it was written) are not part of the
-            // result: unlisted and removed.
-            let late: Vec<String> = series
-                .entries()
-                .iter()
-                .filter(|e| e.0 > t_good * (1.0 + 1e-12))
-                .map(|e| e.1.clone())
-                .collect();
-            if !late.is_empty() {
-                series.truncate_after(t_good * (1.0 + 1e-12));
-                series.rewrite()?;
-                for f in &late {
-                    let _ = std::fs::remove_file(out.join(f));
-                    let _ = std::fs::remove_file(out.join(crack_name(f)));
-                }
-                if solver.model.cracks.is_some() {
-                    write_crack_pvd(&series)?;
-                }
-            }
-            let listed = series
-                .entries()
-                .last()
-                .map(|e| e.0 >= t_good * (1.0 - 1e-12))
-                .unwrap_or(false);
-            if !listed {
-                let u_good = solver.state.u_prev.clone();
-                let v_good = solver.state.v_now.clone();
-                let ex = extras(
-                    &solver.model,
-                    Some(&solver.thermal),
-                    solver.history(),
-                    &solver.state.stability,
-                );
-                write_snapshot(
-                    p,
-                    &solver.model,
-                    &mut series,
-                    t_good,
-                    &u_good,
-                    &v_good,
-                    &[],
-                    &ex,
-                    CrackDofs {
-                        q: &solver.state.crack_state.q_prev,
-                        qdot: &solver.state.crack_state.v_now,
-                    },
-                )?;
-            }
+            last_good_snapshot(p, out, &solver, &mut series)?;
             csv.finish()?;
-            write_cracks_csv(&out, &solver)?;
-            let r = report(series.entries().len());
-            write_summary(&out, &r, "failed", Some(&failure.to_string()))?;
-            Err(RunError::Numerical(failure, out))
+            write_cracks_csv(out, &solver)?;
+            let r = report(&solver, series.entries().len());
+            write_summary(out, &r, "failed", Some(&failure.to_string()))?;
+            Err(RunError::Numerical(failure, out.to_path_buf()))
         }
     }
+}
+
+/// After a numerical failure, the series ends at the last good state: the
+/// step before the failure (dt_prev: the step that led to u_prev, which an
+/// adaptive control may already have replaced in dt). Snapshots written
+/// after it (the monitor flags a state one step after it was written) are
+/// unlisted and removed; the last good state is written unless it is
+/// already the last entry.
+fn last_good_snapshot(
+    p: &Problem,
+    out: &Path,
+    solver: &Explicit,
+    series: &mut PvdSeries,
+) -> Result<(), RunError> {
+    let t_good = solver.state.time
+        - if solver.state.step > 0 {
+            solver.dt_prev()
+        } else {
+            0.0
+        };
+    // Snapshots written after the last good state (the monitor flags
+    // a state one step after it was written) are not part of the
+    // result: unlisted and removed.
+    let late: Vec<String> = series
+        .entries()
+        .iter()
+        .filter(|e| e.0 > t_good * (1.0 + 1e-12))
+        .map(|e| e.1.clone())
+        .collect();
+    if !late.is_empty() {
+        series.truncate_after(t_good * (1.0 + 1e-12));
+        series.rewrite()?;
+        for f in &late {
+            let _ = std::fs::remove_file(out.join(f));
+            let _ = std::fs::remove_file(out.join(crack_name(f)));
+        }
+        if solver.model.cracks.is_some() {
+            write_crack_pvd(series)?;
+        }
+    }
+    let listed = series
+        .entries()
+        .last()
+        .map(|e| e.0 >= t_good * (1.0 - 1e-12))
+        .unwrap_or(false);
+    if !listed {
+        let u_good = solver.state.u_prev.clone();
+        let v_good = solver.state.v_now.clone();
+        let ex = extras(
+            &solver.model,
+            Some(&solver.thermal),
+            solver.history(),
+            &solver.state.stability,
+        );
+        write_snapshot(
+            p,
+            &solver.model,
+            series,
+            t_good,
+            &u_good,
+            &v_good,
+            &[],
+            &ex,
+            CrackDofs {
+                q: &solver.state.crack_state.q_prev,
+                qdot: &solver.state.crack_state.v_now,
+            },
+        )?;
+    }
+    Ok(())
 }
 
 /// Conduction alone (`heat.only`): ARKODE advances C Ṫ = −K T + b from

@@ -595,7 +595,19 @@ fn run_refuses_what_check_refuses_before_writing() {
         ]);
         assert_eq!(code, Some(2), "{name}: {err}");
         assert!(err.contains(&format!("{name}.toml: ")), "{name}: {err}");
-        assert_eq!(err, check_err, "{name}: run and check say the same");
+        // The same message; the memory refusal quotes the memory available
+        // at that moment, which other processes change between the two
+        // calls: its figures are compared as "#".
+        let figures = |t: &str| -> String {
+            t.chars()
+                .map(|c| if c.is_ascii_digit() { '#' } else { c })
+                .collect()
+        };
+        assert_eq!(
+            figures(&err),
+            figures(&check_err),
+            "{name}: run and check say the same"
+        );
         assert!(!out.exists(), "{name}: run created {}", out.display());
     }
     let _ = std::fs::remove_dir_all(&dir);
