@@ -127,7 +127,8 @@ struct Eval {
     dh: f64,
 }
 
-/// Per-update constants of the flow stress, hoisted out of the Newton loop.
+/// Per-update constants of the flow stress, hoisted out of the Newton loop
+/// (reciprocals included, so that an evaluation divides once).
 struct Flow {
     a: f64,
     b: f64,
@@ -137,9 +138,13 @@ struct Flow {
     kappa: f64,
     q_tr: f64,
     eqps_n: f64,
+    /// 1/ε̄ᵖₙ (0 at ε̄ᵖₙ = 0): the binomial series' t = Δγ/ε̄ᵖₙ without a
+    /// division per residual.
+    inv_eqps: f64,
     t: f64,
     t_room: f64,
-    t_span: f64,
+    /// 1/(T_m − T_r).
+    inv_span: f64,
     m: f64,
     /// 1 − T*ᵐ and d(1 − T*ᵐ)/dT at the held temperature.
     th0: f64,
@@ -147,9 +152,10 @@ struct Flow {
     /// ε̄ᵖₙⁿ (one exp/ln pair per update, set by the return map once the
     /// cheap elastic screen has failed; 0 at ε̄ᵖₙ = 0).
     en_n: f64,
-    /// T* and T*ᵐ at the step's start temperature when 0 < T* < 1 (else
-    /// 0): the base of the heating series in [`Flow::thermal`].
+    /// T*, 1/T* and T*ᵐ at the step's start temperature when 0 < T* < 1
+    /// (else 0): the base of the heating series in [`Flow::thermal`].
     ts0: f64,
+    inv_ts0: f64,
     tm0: f64,
 }
 
@@ -190,6 +196,60 @@ fn exp_small(d: f64) -> f64 {
     }
 }
 
+/// ⅓ (multiplied, not divided by 3).
+const THIRD: f64 = 1.0 / 3.0;
+
+/// atanh(u)/u from p = u² (0 ≤ u < 1): the series Σ pᵏ/(2k + 1) while
+/// p ≤ 1/64 (successive terms shrink ≥ 64-fold; summed until a term is
+/// ≤ 2⁻⁵⁶ of the sum, the remainder below 2⁻⁶² of it: exact to round-off,
+/// ≤ 10 terms, 3 at u = 10⁻³), else libm `atanh(√p)/√p`. 1 at p = 0.
+#[inline]
+fn atanh_over(p: f64) -> f64 {
+    if p <= SERIES_MAX {
+        let (mut pk, mut sum) = (1.0, 1.0);
+        for r in RECIP.iter().skip(3).step_by(2) {
+            pk *= p;
+            let term = pk * r;
+            sum += term;
+            if term <= TAIL * sum {
+                break;
+            }
+        }
+        sum
+    } else {
+        let u = p.sqrt();
+        u.atanh() / u
+    }
+}
+
+/// (cosh β, sinh β/β) from b = β² ≥ 0: the series Σ bᵏ/(2k)! and
+/// Σ bᵏ/(2k + 1)! while b ≤ 1/64 (term ratios ≤ 1/128; summed until the
+/// cosh term is ≤ 2⁻⁵⁶ of its sum — the other term is smaller and both
+/// sums lie in [1, 1.01] — so exact to round-off; one term at the usual
+/// b ~ 10⁻¹⁶), else libm. (1, 1) at b = 0.
+#[inline]
+fn cosh_sinhc(b: f64) -> (f64, f64) {
+    if b <= SERIES_MAX {
+        let (mut tc, mut ts, mut ch, mut sh) = (1.0, 1.0, 1.0, 1.0);
+        let mut k = 1;
+        while k + 2 < RECIP.len() {
+            // tc_k = b^k/(2k)!, ts_k = b^k/(2k + 1)!.
+            tc *= b * RECIP[2 * k - 1] * RECIP[2 * k];
+            ts *= b * RECIP[2 * k] * RECIP[2 * k + 1];
+            ch += tc;
+            sh += ts;
+            if tc <= TAIL * ch {
+                break;
+            }
+            k += 1;
+        }
+        (ch, sh)
+    } else {
+        let beta = b.sqrt();
+        (beta.cosh(), beta.sinh() / beta)
+    }
+}
+
 /// Relative size of the last series term kept: 2⁻⁵⁶.
 const TAIL: f64 = 1.0 / 72_057_594_037_927_936.0;
 
@@ -218,15 +278,18 @@ fn binomial_small(t: f64, n: f64) -> Option<f64> {
 impl Flow {
     /// 1 − T*ᵐ and its slope at temperature `t` (as
     /// [`super::JohnsonCookFlow::evaluate`]: (1, 0) at or below room
-    /// temperature, (0, 0) at or above melt).
+    /// temperature, (0, 0) at or above melt). T* = (T − T_r)/(T_m − T_r)
+    /// by the hoisted reciprocal; the slope −m T*ᵐ/(T* (T_m − T_r)) is
+    /// −1/(T_m − T_r) at m = 1 (no division).
     #[inline]
     fn thermal(&self, t: f64) -> (f64, f64) {
-        let ts = (t - self.t_room) / self.t_span;
+        let ts = (t - self.t_room) * self.inv_span;
         if ts > 0.0 && ts < 1.0 {
-            let tm = if self.m == 1.0 {
-                ts
-            } else if let Some(g) = (self.ts0 > 0.0 && ts >= self.ts0)
-                .then(|| binomial_small((ts - self.ts0) / self.ts0, self.m))
+            if self.m == 1.0 {
+                return (1.0 - ts, -self.inv_span);
+            }
+            let tm = if let Some(g) = (self.ts0 > 0.0 && ts >= self.ts0)
+                .then(|| binomial_small((ts - self.ts0) * self.inv_ts0, self.m))
                 .flatten()
             {
                 // In-step heating: T*ᵐ = T*₀ᵐ (1 + (T* − T*₀)/T*₀)ᵐ, the
@@ -235,7 +298,7 @@ impl Flow {
             } else {
                 (self.m * ts.ln()).exp()
             };
-            (1.0 - tm, -self.m * tm / ts / self.t_span)
+            (1.0 - tm, -self.m * tm * self.inv_span / ts)
         } else if ts <= 0.0 {
             (1.0, 0.0)
         } else {
@@ -244,8 +307,10 @@ impl Flow {
     }
 
     /// n B EQPS_FLOOR^{n−1}: the slope at or below the floor (rare: only
-    /// Δγ ≤ 10⁻³⁰ from the virgin state, so not hoisted).
+    /// Δγ ≤ 10⁻³⁰ from the virgin state). Out of line: inlined, the
+    /// optimiser hoists its `powf` out of the branch into every update.
     #[cold]
+    #[inline(never)]
     fn d_hard_floor(&self) -> f64 {
         self.n * self.b * EQPS_FLOOR.powf(self.n - 1.0)
     }
@@ -256,7 +321,7 @@ impl Flow {
     #[inline]
     fn pow_n(&self, x: f64, ln_x: Option<f64>) -> f64 {
         if self.eqps_n > 0.0 {
-            if let Some(g) = binomial_small(x / self.eqps_n, self.n) {
+            if let Some(g) = binomial_small(x * self.inv_eqps, self.n) {
                 return self.en_n * g;
             }
             (self.n * (self.eqps_n + x).ln()).exp()
@@ -267,30 +332,42 @@ impl Flow {
         }
     }
 
-    /// A + B εⁿ and its slope n B εⁿ/ε (floored), given ε and εⁿ.
-    #[inline]
-    fn hardening(&self, e: f64, en: f64) -> (f64, f64) {
-        let d = if e > EQPS_FLOOR {
-            self.n * self.b * en / e
-        } else {
-            self.d_hard_floor()
-        };
-        (self.a + self.b * en, d)
-    }
-
     /// The residual at Δγ = x with εⁿ = `en` (ε = ε̄ᵖₙ + x). `rate`:
     /// Some(z = ln(x/x_k)) on the rate branch (factor 1 + C z, viscous
     /// slope C σ/x), None on the rate-free one.
+    ///
+    /// One division: 1/ε on the rate-free branch; on the rate branch
+    /// w = 1/(εx), then 1/ε = x w and 1/x = ε w (two divisions only where
+    /// εx is outside [10⁻²⁹⁰, 10²⁹⁰], so that w neither overflows nor
+    /// loses precision).
     #[inline]
     fn eval(&self, x: f64, en: f64, rate: Option<f64>) -> Eval {
-        let (hard, d_hard) = self.hardening(self.eqps_n + x, en);
+        let e = self.eqps_n + x;
+        let (inv_e, inv_x) = if rate.is_some() {
+            let p = e * x;
+            if p > 1e-290 && p < 1e290 {
+                let w = 1.0 / p;
+                (x * w, e * w)
+            } else {
+                (1.0 / e, 1.0 / x)
+            }
+        } else {
+            (1.0 / e, 0.0)
+        };
+        // A + B εⁿ and its slope n B εⁿ/ε (floored).
+        let hard = self.a + self.b * en;
+        let d_hard = if e > EQPS_FLOOR {
+            self.n * self.b * en * inv_e
+        } else {
+            self.d_hard_floor()
+        };
         let (th, dth) = if self.kappa == 0.0 {
             (self.th0, self.dth0)
         } else {
             self.thermal(self.t + self.kappa * x * (self.q_tr - self.mu3 * x))
         };
         let (rf, h_rate) = match rate {
-            Some(z) => (1.0 + self.c * z, hard * th * self.c / x),
+            Some(z) => (1.0 + self.c * z, hard * th * self.c * inv_x),
             None => (1.0, 0.0),
         };
         let sy = hard * rf * th;
@@ -300,14 +377,13 @@ impl Flow {
         // σ_h = A + Bεⁿ, σ_h″ = σ_h′ (n − 1)/ε (temperature held).
         let dh = match rate {
             Some(_) if self.kappa == 0.0 => {
-                let e = self.eqps_n + x;
                 let d2 = if e > EQPS_FLOOR {
-                    d_hard * (self.n - 1.0) / e
+                    d_hard * (self.n - 1.0) * inv_e
                 } else {
                     0.0
                 };
-                let cx = self.c / x;
-                th * (d2 * rf + cx * (2.0 * d_hard - hard / x))
+                let cx = self.c * inv_x;
+                th * (d2 * rf + cx * (2.0 * d_hard - hard * inv_x))
             }
             _ => f64::NAN,
         };
@@ -379,29 +455,28 @@ impl JohnsonCook {
         let bxx = f[0] * m[0] + f[1] * m[2];
         let byy = f[2] * m[1] + f[3] * m[3];
         let bxy = 0.5 * ((f[0] * m[1] + f[1] * m[3]) + (f[2] * m[0] + f[3] * m[2]));
-        // Closed-form eigen-decomposition (module docs, 1).
+        // Principal log strains without the eigenvalues (module docs, 1):
+        // λ₁λ₂ = det B, u² = ρ²/m², ε₁ − ε₂ = atanh(u), no square root.
         let mean = 0.5 * (bxx + byy);
         let hd = 0.5 * (bxx - byy);
-        let rad = (hd * hd + bxy * bxy).sqrt();
-        let (c, s) = if rad == 0.0 {
-            (1.0, 0.0)
-        } else if hd >= 0.0 {
-            let c = (0.5 * (1.0 + hd / rad)).sqrt();
-            (c, bxy / (2.0 * rad * c))
-        } else {
-            let s = (0.5 * (1.0 - hd / rad)).sqrt();
-            (bxy / (2.0 * rad * s), s)
-        };
-        let lam = [mean + rad, mean - rad, czz];
-        if lam.iter().any(|&l| l.is_nan() || l <= 0.0) {
+        let det = bxx * byy - bxy * bxy;
+        if !(det > 0.0 && mean > 0.0 && czz > 0.0) {
             return Err(MaterialError::Inverted { det_f: j });
         }
-        let eps = [0.5 * lam[0].ln(), 0.5 * lam[1].ln(), 0.5 * lam[2].ln()];
-        let tr = eps[0] + eps[1] + eps[2];
-        let dev = eps.map(|e| e - tr / 3.0);
-        let s_tr = dev.map(|d| 2.0 * mu * d);
-        let s_norm = (s_tr[0] * s_tr[0] + s_tr[1] * s_tr[1] + s_tr[2] * s_tr[2]).sqrt();
-        let q_tr = 1.5_f64.sqrt() * s_norm;
+        let inv_mean = 1.0 / mean;
+        let u2 = (hd * hd + bxy * bxy) * (inv_mean * inv_mean);
+        // atanh(u)/u: (ε₁ − ε₂)² = u²(atanh(u)/u)², and
+        // (ε₁ − ε₂)/ρ = (atanh(u)/u)/m (no division by ρ).
+        let ath = atanh_over(u2);
+        let d12_sq = u2 * ath * ath;
+        let ln_det = det.ln();
+        let ln3 = if czz == 1.0 { 0.0 } else { czz.ln() };
+        let tr = 0.5 * (ln_det + ln3);
+        // δ = ε₃ − ½(ε₁ + ε₂); dev = (½d₁₂ − δ/3, −½d₁₂ − δ/3, ⅔δ).
+        let delta = 0.5 * ln3 - 0.25 * ln_det;
+        let dev_sq = 0.5 * d12_sq + 2.0 * THIRD * delta * delta;
+        // q_tr² = (3/2)|s|² = 6μ² Σ dev²; q_tr itself only past the screen.
+        let q2 = 6.0 * mu * mu * dev_sq;
 
         let fl = &self.flow;
         let mut flow = Flow {
@@ -411,24 +486,30 @@ impl JohnsonCook {
             c: fl.c,
             mu3: 3.0 * mu,
             kappa: self.heating,
-            q_tr,
+            q_tr: 0.0,
             eqps_n,
+            inv_eqps: 0.0,
             t: temperature,
             t_room: fl.t_room,
-            t_span: fl.t_melt - fl.t_room,
+            inv_span: 1.0 / (fl.t_melt - fl.t_room),
             m: fl.m,
             th0: 1.0,
             dth0: 0.0,
             en_n: 0.0,
             ts0: 0.0,
+            inv_ts0: 0.0,
             tm0: 0.0,
         };
         (flow.th0, flow.dth0) = flow.thermal(temperature);
-        let ts0 = (temperature - flow.t_room) / flow.t_span;
-        if ts0 > 0.0 && ts0 < 1.0 {
-            (flow.ts0, flow.tm0) = (ts0, 1.0 - flow.th0);
+        if flow.kappa != 0.0 && flow.m != 1.0 {
+            let ts0 = (temperature - flow.t_room) * flow.inv_span;
+            if ts0 > 0.0 && ts0 < 1.0 {
+                (flow.ts0, flow.inv_ts0, flow.tm0) = (ts0, 1.0 / ts0, 1.0 - flow.th0);
+            }
         }
-        let (dgamma, sy, hh, sq, h_free) = self.return_map_fast(&mut flow, dt)?;
+        let (dgamma, sy, hh, sq, h_free) =
+            self.return_map_fast(&mut flow, q2, dt, tangent.is_some())?;
+        let q_tr = flow.q_tr;
         let plastic = dgamma > 0.0;
         // 1 − a = 3μΔγ/q_tr, kept as such (b_e below needs it unrounded).
         let one_minus_a = if plastic {
@@ -437,14 +518,17 @@ impl JohnsonCook {
             0.0
         };
         let a = 1.0 - one_minus_a;
-        let eps_e = [0, 1, 2].map(|i| tr / 3.0 + a * dev[i]);
-        let tau_p = [0, 1, 2].map(|i| k * tr + a * s_tr[i]);
-        let (cc, ss, cs) = (c * c, s * s, c * s);
-        let tau = [
-            cc * tau_p[0] + ss * tau_p[1],
-            cs * (tau_p[0] - tau_p[1]),
-            ss * tau_p[0] + cc * tau_p[1],
-        ]; // xx, xy, yy
+        // Σ ε_e,a² = (tr ε)²/3 + a² Σ dev² (Σ dev = 0).
+        let ee = tr * tr * THIRD + a * a * dev_sq;
+        let energy = 0.5 * self.lambda * tr * tr + mu * ee;
+        // τ_a = K tr ε + 2μa dev_a; in-plane τ = ½(τ₁ + τ₂) I + g (B − m I)
+        // with ½(τ₁ + τ₂) = K tr ε − ⅔μaδ and g = (τ₁ − τ₂)/(2ρ)
+        // = μa(ε₁ − ε₂)/ρ = μa (atanh(u)/u)/m.
+        let ktr = k * tr;
+        let tmid = ktr - 2.0 * THIRD * mu * a * delta;
+        let tau_zz = ktr + 4.0 * THIRD * mu * a * delta;
+        let g = mu * a * ath * inv_mean;
+        let tau = [tmid + g * hd, g * bxy, tmid - g * hd]; // xx, xy, yy
         let ij = 1.0 / j;
         let fit = [f[3] * ij, -f[2] * ij, -f[1] * ij, f[0] * ij];
         let p = [
@@ -454,12 +538,20 @@ impl JohnsonCook {
             tau[1] * fit[1] + tau[2] * fit[3],
         ];
         if plastic {
-            // b_e,a = exp(2ε_e,a) = λ_a exp(−2(1 − a) dev_a): 1 − a =
-            // 3μΔγ/q_tr is small in an explicit step, so the series.
-            let be1 = lam[0] * exp_small(-2.0 * one_minus_a * dev[0]);
-            let be2 = lam[1] * exp_small(-2.0 * one_minus_a * dev[1]);
-            let be3 = lam[0] * lam[1] * lam[2] / (be1 * be2);
-            let be = [cc * be1 + ss * be2, cs * (be1 - be2), ss * be1 + cc * be2];
+            // b_e,a = λ_a exp(−2(1 − a) dev_a) = λ_a e^ᾱ e^{±β} with
+            // ᾱ = ⅔(1 − a)δ, β = −(1 − a)(ε₁ − ε₂); then (module docs, 3)
+            // b_e = ½(b_e,1 + b_e,2) I + (b_e,1 − b_e,2)/(2ρ) (B − m I),
+            // ½(b_e,1 + b_e,2) = m e^ᾱ (cosh β − (1 − a) u² (atanh(u)/u) shc β),
+            // (b_e,1 − b_e,2)/(2ρ) = e^ᾱ (cosh β − (1 − a)(atanh(u)/u) shc β),
+            // shc β = sinh β/β, b_e,3 = λ₃ e^{−2ᾱ} (det b_e = det b_tr).
+            let abar = 2.0 * THIRD * one_minus_a * delta;
+            let ea = exp_small(abar);
+            let (ch, shc) = cosh_sinhc(one_minus_a * one_minus_a * d12_sq);
+            let w = one_minus_a * ath * shc;
+            let bm = ea * mean * (ch - u2 * w);
+            let gb = ea * (ch - w);
+            let be3 = czz * exp_small(-2.0 * abar);
+            let be = [bm + gb * hd, gb * bxy, bm - gb * hd];
             // C_p⁻¹ = F⁻ᵀᵀ b_e F⁻ᵀ: first X = b_e F⁻ᵀ, then F⁻ᵀᵀ X.
             let x = [
                 be[0] * fit[0] + be[1] * fit[2],
@@ -475,18 +567,35 @@ impl JohnsonCook {
             // Elastic: the history is copied (bit for bit).
             history_new[..5].copy_from_slice(&h[..5]);
         }
-        let ee = eps_e[0] * eps_e[0] + eps_e[1] * eps_e[1] + eps_e[2] * eps_e[2];
-        let energy = 0.5 * self.lambda * tr * tr + mu * ee;
 
         if let Some(at) = tangent {
+            // The eigenvalues λ₁,₂ = m ± ρ and eigenvectors n₁ = (c, s),
+            // n₂ = (−s, c) (module docs, 1); N̄ = s_tr/|s_tr|.
+            let rad = (hd * hd + bxy * bxy).sqrt();
+            let lam = [mean + rad, mean - rad];
+            let (c, s) = if rad == 0.0 {
+                (1.0, 0.0)
+            } else if hd >= 0.0 {
+                let c = (0.5 * (1.0 + hd / rad)).sqrt();
+                (c, bxy / (2.0 * rad * c))
+            } else {
+                let s = (0.5 * (1.0 - hd / rad)).sqrt();
+                (bxy / (2.0 * rad * s), s)
+            };
             let c1 = 2.0 * mu * a;
             // `rate_free`: H without the viscous slope, as computed (not
             // H − H_rate, which cancels when the viscous slope dominates).
             let hh = if rate_free { h_free } else { hh };
-            let (c2, nb) = if plastic && s_norm > 0.0 {
+            let (c2, nb) = if plastic {
+                // ε₁ − ε₂ = u atanh(u)/u, N̄_a = dev_a/√(Σ dev²).
+                let d12 = rad * inv_mean * ath;
+                let inv_norm = 1.0 / dev_sq.sqrt();
                 (
                     6.0 * mu * mu * (dgamma / q_tr - (1.0 - sq) / (3.0 * mu + hh)),
-                    [s_tr[0] / s_norm, s_tr[1] / s_norm],
+                    [
+                        (0.5 * d12 - delta * THIRD) * inv_norm,
+                        (-0.5 * d12 - delta * THIRD) * inv_norm,
+                    ],
                 )
             } else {
                 (0.0, [0.0; 2])
@@ -545,7 +654,7 @@ impl JohnsonCook {
         Ok(PointOutput {
             p,
             cauchy: [tau[0] * ij, tau[1] * ij, tau[1] * ij, tau[2] * ij],
-            sigma_zz: tau_p[2] * ij,
+            sigma_zz: tau_zz * ij,
             energy_density: energy,
             plastic_work: dgamma * sy,
         })
@@ -553,16 +662,28 @@ impl JohnsonCook {
 
     /// The return map of the 3D core ([`JohnsonCook`]'s `return_map`),
     /// evaluated as in the module docs (2). Elastic: (0, σ_y0, 0, 0, 0).
-    fn return_map_fast(&self, fl: &mut Flow, dt: f64) -> Result<ReturnMap, MaterialError> {
-        let q_tr = fl.q_tr;
+    /// `need_h`: the caller forms the tangent, so H (and s_q) must be those
+    /// at the returned Δγ (after a predicted last step, one more
+    /// evaluation; without the tangent they are NaN there).
+    fn return_map_fast(
+        &self,
+        fl: &mut Flow,
+        q2: f64,
+        dt: f64,
+        need_h: bool,
+    ) -> Result<ReturnMap, MaterialError> {
         // σ_y(ε̄ᵖₙ, 0, T) ≥ A(1 − T*ᵐ) (B εⁿ ≥ 0): elastic without a
-        // transcendental call; at ε̄ᵖₙ = 0 this is the whole yield test.
+        // transcendental call or a square root (q_tr² ≤ (A(1 − T*ᵐ))²);
+        // at ε̄ᵖₙ = 0 this is the whole yield test.
         let sy_floor = fl.a * fl.th0;
-        if q_tr <= sy_floor {
+        if q2 <= sy_floor * sy_floor {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
+        let q_tr = q2.sqrt();
+        fl.q_tr = q_tr;
         if fl.eqps_n > 0.0 {
             fl.en_n = (fl.n * fl.eqps_n.ln()).exp();
+            fl.inv_eqps = 1.0 / fl.eqps_n;
         }
         let fl = &*fl;
         // σ_y(ε̄ᵖₙ, 0, T) = (A + B ε̄ᵖₙⁿ)(1 − T*ᵐ) < q_tr.
@@ -584,11 +705,12 @@ impl JohnsonCook {
             } else {
                 None
             };
-            let ek = fl.eval(xk, fl.pow_n(xk, ln_xk), Some(0.0));
+            let en_k = fl.pow_n(xk, ln_xk);
+            let ek = fl.eval(xk, en_k, Some(0.0));
             if ek.r > 0.0 {
                 // Plastic (held temperature: r(0) ≥ r(x_k) > 0), root on
                 // the rate branch.
-                return self.rate_branch(fl, xk, ln_xk.unwrap_or(0.0), hi, ek, fl.pow_n(xk, ln_xk));
+                return self.rate_branch(fl, xk, ln_xk.unwrap_or(0.0), hi, ek, en_k, need_h);
             }
             if held && !yields() {
                 return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
@@ -628,6 +750,9 @@ impl JohnsonCook {
             };
             if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
+            } else if held && (xn - x).abs() <= ACCEPT_NEWTON * xn {
+                // Predicted last step (module docs, 2).
+                return Ok(accept(fl, xn, None, None, need_h));
             }
             x = xn;
             ev = fl.eval(x, fl.pow_n(x, None), None);
@@ -636,8 +761,9 @@ impl JohnsonCook {
     }
 
     /// Newton in z = ln(Δγ/x_k) on the rate branch (Δγ ∈ (x_k, hi)),
-    /// starting from the kink evaluation `ek` (z = 0); `ln_xk` = ln x_k
-    /// (read only at ε̄ᵖₙ = 0).
+    /// starting from the kink evaluation `ek` (z = 0, εⁿ = `en_k`);
+    /// `ln_xk` = ln x_k (read only at ε̄ᵖₙ = 0).
+    #[allow(clippy::too_many_arguments)]
     fn rate_branch(
         &self,
         fl: &Flow,
@@ -646,6 +772,7 @@ impl JohnsonCook {
         mut hi: f64,
         ek: Eval,
         en_k: f64,
+        need_h: bool,
     ) -> Result<ReturnMap, MaterialError> {
         let tol = 1e-14 * fl.q_tr;
         let mut lo = xk;
@@ -675,9 +802,11 @@ impl JohnsonCook {
             // dz = 2 r S / (2 Δγ S² + r (S + Δγ dH/dΔγ)); Newton's
             // dz = r/(Δγ S) when the Halley denominator is not positive
             // (or with heating, where dH/dΔγ is not formed).
+            let mut halley = false;
             let dz = if slope > 0.0 {
                 let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
                 if den > 0.0 {
+                    halley = true;
                     2.0 * ev.r * slope / den
                 } else {
                     ev.r / (x * slope)
@@ -694,6 +823,7 @@ impl JohnsonCook {
             // ones), libm for the first, large ones.
             let (mut xn, mut zn) =
                 if fl.kappa != 0.0 && slope > 0.0 && fl.mu3 + ev.h_free >= ev.h - ev.h_free {
+                    halley = false;
                     let xn = x + ev.r / slope;
                     (xn, if xn > 0.0 { (xn / xk).ln() } else { f64::NAN })
                 } else if dz.abs() <= SERIES_MAX {
@@ -708,6 +838,9 @@ impl JohnsonCook {
             } else if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
                 zn = (xn / xk).ln();
+            } else if halley && dz.abs() <= ACCEPT_HALLEY {
+                // Predicted last step (module docs, 2).
+                return Ok(accept(fl, xn, Some(zn), Some(ln_xk + zn), need_h));
             } else if fl.eqps_n == 0.0 && (fl.n * (zn - z)).abs() <= SERIES_MAX {
                 // ε = Δγ: εⁿ = εⁿ_prev e^{n dz}.
                 en_next = Some(en * exp_small(fl.n * (zn - z)));
@@ -720,5 +853,33 @@ impl JohnsonCook {
             ev = fl.eval(x, en, Some(z));
         }
         Err(not_converged(ev.r))
+    }
+}
+
+/// Largest Newton step |dΔγ|/Δγ (rate-free branch, temperature held)
+/// taken as the last: the step's error is ≤ ½|x r″/r′| (dΔγ/Δγ)² Δγ with
+/// |x r″/r′| ≤ |n − 1| ≤ 3, i.e. ≤ 1.5·10⁻¹⁶ Δγ, below the round-off of
+/// the residual's own evaluation (module docs, 2).
+const ACCEPT_NEWTON: f64 = 1e-8;
+
+/// Largest Halley step |dz| (rate branch, temperature held) taken as the
+/// last: the error after it is ≤ K|dz|³ with K = |r_zzz/(6r_z) −
+/// (r_zz/(2r_z))²| = O(1) (every z-derivative of 3μx_k e^z, of C z and of
+/// εⁿ is bounded by the first: x/ε ≤ 1), i.e. ~10⁻¹⁸ relative in Δγ
+/// (module docs, 2).
+const ACCEPT_HALLEY: f64 = 1e-6;
+
+/// The return map's result at a predicted last iterate x: σ_y = q_tr − 3μx
+/// (the residual there is below round-off), H, s_q and H without the
+/// viscous slope from one more evaluation when the tangent needs them
+/// (`rate`: Some(z) on the rate branch; `ln_x` as for [`Flow::pow_n`]).
+#[inline]
+fn accept(fl: &Flow, x: f64, rate: Option<f64>, ln_x: Option<f64>, need_h: bool) -> ReturnMap {
+    let sy = fl.q_tr - fl.mu3 * x;
+    if need_h {
+        let ev = fl.eval(x, fl.pow_n(x, ln_x), rate);
+        (x, sy, ev.h, ev.sq, ev.h_free)
+    } else {
+        (x, sy, f64::NAN, f64::NAN, f64::NAN)
     }
 }
