@@ -697,6 +697,16 @@ impl JohnsonCook {
         if !held && !yields() {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
+        if held && !yields() {
+            return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
+        }
+        // Held temperature, hardened point: start the rate branch at the
+        // predicted root instead of the kink (module docs, 2).
+        if held && dt > 0.0 && xk > lo && xk < hi && fl.eqps_n > EQPS_FLOOR && fl.c > 0.0 {
+            if let Some(res) = predicted_rate_root(fl, xk, hi, need_h) {
+                return Ok(res);
+            }
+        }
         let mut start: Option<Eval> = None;
         if dt > 0.0 && xk > lo && xk < hi {
             // ln ε = ln Δγ is needed only at ε̄ᵖₙ = 0.
@@ -750,7 +760,7 @@ impl JohnsonCook {
             };
             if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
-            } else if held && (xn - x).abs() <= ACCEPT_NEWTON * xn {
+            } else if held && newton_done(fl, x, xn - x, ev.h_free, tol) {
                 // Predicted last step (module docs, 2).
                 return Ok(accept(fl, xn, None, None, need_h));
             }
@@ -838,7 +848,7 @@ impl JohnsonCook {
             } else if !(xn > lo && xn < hi) {
                 xn = fallback(lo, hi);
                 zn = (xn / xk).ln();
-            } else if halley && dz.abs() <= ACCEPT_HALLEY {
+            } else if halley && halley_done(fl, x, dz, slope, tol) {
                 // Predicted last step (module docs, 2).
                 return Ok(accept(fl, xn, Some(zn), Some(ln_xk + zn), need_h));
             } else if fl.eqps_n == 0.0 && (fl.n * (zn - z)).abs() <= SERIES_MAX {
@@ -856,18 +866,121 @@ impl JohnsonCook {
     }
 }
 
-/// Largest Newton step |dΔγ|/Δγ (rate-free branch, temperature held)
-/// taken as the last: the step's error is ≤ ½|x r″/r′| (dΔγ/Δγ)² Δγ with
-/// |x r″/r′| ≤ |n − 1| ≤ 3, i.e. ≤ 1.5·10⁻¹⁶ Δγ, below the round-off of
-/// the residual's own evaluation (module docs, 2).
-const ACCEPT_NEWTON: f64 = 1e-8;
+/// Whether the Newton step dx from x (rate-free branch, temperature held)
+/// may be the last: its error is (r″/2r′) dx² + O(dx³), so the residual
+/// after it is ≈ ½|r″| dx² = ½|H′| dx², H′ = σ_h′(n − 1)/ε (1 − T*ᵐ); taken
+/// when twice that is ≤ tol/10 (and |dx| ≤ 10⁻³ ε, where the quadratic
+/// model holds): the accepted Δγ meets the stopping rule with a 10× margin
+/// (module docs, 2). `h_free` = σ_h′(1 − T*ᵐ) at x.
+#[inline]
+fn newton_done(fl: &Flow, x: f64, dx: f64, h_free: f64, tol: f64) -> bool {
+    let e = fl.eqps_n + x;
+    dx.abs() <= 1e-3 * e && (fl.n - 1.0).abs() * h_free.abs() * dx * dx <= 0.1 * tol * e
+}
 
-/// Largest Halley step |dz| (rate branch, temperature held) taken as the
-/// last: the error after it is ≤ K|dz|³ with K = |r_zzz/(6r_z) −
-/// (r_zz/(2r_z))²| = O(1) (every z-derivative of 3μx_k e^z, of C z and of
-/// εⁿ is bounded by the first: x/ε ≤ 1), i.e. ~10⁻¹⁸ relative in Δγ
+/// Whether the Halley step dz from z (rate branch, temperature held) may
+/// be the last: its error is ≤ K|dz|³ + O(dz⁴) with
+/// K = max|r_zz/(2r_z)|² + max|r_zzz/(6r_z)| ≤ ρ₂²/4 + ρ₃/6, where (every
+/// z-derivative of 3μx_k e^z equals the first; σ_h″x² = σ_h′x (n − 1)x/ε,
+/// σ_h‴x³ = σ_h′x (n − 1)(n − 2)x²/ε², x/ε ≤ 1, z > 0)
+/// ρ₂ = 1 + |n − 1| + 2C and ρ₃ = 1 + 3|n − 1| + |(n − 1)(n − 2)| +
+/// 3C(1 + |n − 1|) bound |r_zz/r_z| and |r_zzz/r_z|. The residual after the
+/// step is then ≈ Δγ S · K|dz|³; taken when twice that is ≤ tol/10 (and
+/// |dz| ≤ 10⁻³): the accepted Δγ meets the stopping rule with a 10× margin
 /// (module docs, 2).
-const ACCEPT_HALLEY: f64 = 1e-6;
+#[inline]
+fn halley_done(fl: &Flow, x: f64, dz: f64, slope: f64, tol: f64) -> bool {
+    let d = dz.abs();
+    if d > 1e-3 {
+        return false;
+    }
+    let n1 = (fl.n - 1.0).abs();
+    let rho2 = 1.0 + n1 + 2.0 * fl.c;
+    let rho3 = 1.0 + 3.0 * n1 + (n1 * (fl.n - 2.0)).abs() + 3.0 * fl.c * (1.0 + n1);
+    let k = 0.25 * rho2 * rho2 + rho3 / 6.0;
+    2.0 * k * d * d * d * x * slope <= 0.1 * tol
+}
+
+/// W(eˡ) (Lambert's W of eˡ, i.e. the root v > 0 of v + ln v = l) to a
+/// relative 5·10⁻⁵: the start v₀ = l − ln l + ln l/l (l > 1) or the Padé
+/// form X(1 + 4X/3)/(1 + 7X/3 + 5X²/6), X = eˡ (l ≤ 1), both within 8%,
+/// then one Halley step on v + ln v − l (cubic: 8% → 4.3·10⁻⁵ at worst
+/// over l ∈ [−8, 15], checked against a converged W). NaN if l is not
+/// finite.
+#[inline]
+fn lambert_w_exp(l: f64) -> f64 {
+    let v0 = if l > 1.0 {
+        let ll = l.ln();
+        l - ll + ll / l
+    } else {
+        let x = l.exp();
+        x * (1.0 + 4.0 * THIRD * x) / (1.0 + 7.0 * THIRD * x + 5.0 / 6.0 * x * x)
+    };
+    // f = v + ln v − l, f′ = (1 + v)/v, f″ = −1/v²:
+    // dv = −2 f f′/(2f′² − f f″) = −2 f v (1 + v)/(2(1 + v)² + f).
+    let f = v0 + v0.ln() - l;
+    let vp = 1.0 + v0;
+    v0 - 2.0 * f * v0 * vp / (2.0 * vp * vp + f)
+}
+
+/// The rate-branch root from a predicted start (temperature held,
+/// ε̄ᵖₙ > 0, C > 0; module docs, 2), or None (then the caller runs the
+/// kink-started iteration, which brackets). With the hardening linear in
+/// Δγ and its cross term with the rate factor dropped, r = 0 reads
+/// a − b z − c(e^z − 1)… = 0 with a = q_tr − σ₀, b = σ₀C, S₀ = 3μ + H₀,
+/// c = S₀x_k (σ₀, H₀ = σ_y and its hardening slope at Δγ = 0 and ε̇₀):
+/// b z + S₀x_k e^z = a, i.e. z = a/b − W(e^l), l = a/b + ln(S₀x_k/b), and
+/// one Newton step on the model with the cross term restored. From there
+/// (x = x_k e^z exactly) Halley steps on the true residual, each
+/// accepted only inside (x_k, hi) and below the series range of e^{dz};
+/// the root lies in (x_k, hi), where r is monotone, so it is the root.
+fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<ReturnMap> {
+    let tol = 1e-14 * fl.q_tr;
+    let sigma0 = (fl.a + fl.b * fl.en_n) * fl.th0;
+    let h0 = fl.n * fl.b * fl.en_n * fl.inv_eqps * fl.th0;
+    let s0 = fl.mu3 + h0;
+    let b = sigma0 * fl.c;
+    let ab = (fl.q_tr - sigma0) / b;
+    let v = lambert_w_exp(ab + (s0 * xk / b).ln());
+    // One Newton step on the model with the cross term H₀x C z restored:
+    // F = −H₀x C z at z_W (x_W = x_k e^{z_W} = b v/S₀), −F′ = b + S₀x +
+    // H₀C x (1 + z).
+    let zw = ab - v;
+    let xw = b * v / s0;
+    let mut z = zw - h0 * xw * fl.c * zw / (b + s0 * xw + h0 * fl.c * xw * (1.0 + zw));
+    if !(z > 0.0 && z < 700.0) {
+        return None;
+    }
+    let mut x = xk * z.exp();
+    if !(x > xk && x < hi) {
+        return None;
+    }
+    for _ in 0..6 {
+        let ev = fl.eval(x, fl.pow_n(x, None), Some(z));
+        if ev.r.abs() <= tol {
+            return Some((x, ev.sy, ev.h, ev.sq, ev.h_free));
+        }
+        let slope = fl.mu3 + ev.h;
+        let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
+        if !(slope > 0.0 && den > 0.0) {
+            return None;
+        }
+        let dz = 2.0 * ev.r * slope / den;
+        if dz.abs() > SERIES_MAX {
+            return None;
+        }
+        let xn = x * exp_small(dz);
+        if !(xn > xk && xn < hi) {
+            return None;
+        }
+        if halley_done(fl, x, dz, slope, tol) {
+            return Some(accept(fl, xn, Some(z + dz), None, need_h));
+        }
+        x = xn;
+        z += dz;
+    }
+    None
+}
 
 /// The return map's result at a predicted last iterate x: σ_y = q_tr − 3μx
 /// (the residual there is below round-off), H, s_q and H without the
