@@ -700,9 +700,9 @@ impl JohnsonCook {
         if held && !yields() {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
-        // Held temperature, hardened point: start the rate branch at the
-        // predicted root instead of the kink (module docs, 2).
-        if held && dt > 0.0 && xk > lo && xk < hi && fl.eqps_n > EQPS_FLOOR && fl.c > 0.0 {
+        // Hardened point: start the rate branch at the predicted root
+        // instead of the kink (module docs, 2).
+        if dt > 0.0 && xk > lo && xk < hi && fl.eqps_n > EQPS_FLOOR && fl.c > 0.0 {
             if let Some(res) = predicted_rate_root(fl, xk, hi, need_h) {
                 return Ok(res);
             }
@@ -923,8 +923,8 @@ fn lambert_w_exp(l: f64) -> f64 {
     v0 - 2.0 * f * v0 * vp / (2.0 * vp * vp + f)
 }
 
-/// The rate-branch root from a predicted start (temperature held,
-/// ε̄ᵖₙ > 0, C > 0; module docs, 2), or None (then the caller runs the
+/// The rate-branch root from a predicted start (ε̄ᵖₙ > 0, C > 0; module
+/// docs, 2), or None (then the caller runs the
 /// kink-started iteration, which brackets). With the hardening linear in
 /// Δγ and its cross term with the rate factor dropped, r = 0 reads
 /// a − b z − c(e^z − 1)… = 0 with a = q_tr − σ₀, b = σ₀C, S₀ = 3μ + H₀,
@@ -933,12 +933,21 @@ fn lambert_w_exp(l: f64) -> f64 {
 /// one Newton step on the model with the cross term restored. From there
 /// (x = x_k e^z exactly) Halley steps on the true residual, each
 /// accepted only inside (x_k, hi) and below the series range of e^{dz};
-/// the root lies in (x_k, hi), where r is monotone, so it is the root.
+/// the root lies in (x_k, hi), where (temperature held) r is monotone, so
+/// it is the root. With heating H₀ includes the thermal slope at Δγ = 0,
+/// the steps are Newton's in z and only |r| ≤ tol ends them.
 fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<ReturnMap> {
     let tol = 1e-14 * fl.q_tr;
-    let sigma0 = (fl.a + fl.b * fl.en_n) * fl.th0;
-    let h0 = fl.n * fl.b * fl.en_n * fl.inv_eqps * fl.th0;
+    let held = fl.kappa == 0.0;
+    let sh0 = fl.a + fl.b * fl.en_n;
+    let sigma0 = sh0 * fl.th0;
+    // With heating, T = Tₙ + κΔγ(q_tr − 3μΔγ): the thermal slope
+    // σ_h (d(1 − T*ᵐ)/dT) κ q_tr at Δγ = 0 joins the hardening slope.
+    let h0 = fl.n * fl.b * fl.en_n * fl.inv_eqps * fl.th0 + sh0 * fl.dth0 * fl.kappa * fl.q_tr;
     let s0 = fl.mu3 + h0;
+    if !(s0 > 0.0) {
+        return None;
+    }
     let b = sigma0 * fl.c;
     let ab = (fl.q_tr - sigma0) / b;
     let v = lambert_w_exp(ab + (s0 * xk / b).ln());
@@ -961,11 +970,20 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
             return Some((x, ev.sy, ev.h, ev.sq, ev.h_free));
         }
         let slope = fl.mu3 + ev.h;
-        let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
-        if !(slope > 0.0 && den > 0.0) {
+        if !(slope > 0.0) {
             return None;
         }
-        let dz = 2.0 * ev.r * slope / den;
+        // Halley in z with the temperature held; Newton's r/(Δγ S) with
+        // heating (no dH/dΔγ there, and no early acceptance).
+        let dz = if held {
+            let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
+            if !(den > 0.0) {
+                return None;
+            }
+            2.0 * ev.r * slope / den
+        } else {
+            ev.r / (x * slope)
+        };
         if dz.abs() > SERIES_MAX {
             return None;
         }
@@ -973,7 +991,7 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
         if !(xn > xk && xn < hi) {
             return None;
         }
-        if halley_done(fl, x, dz, slope, tol) {
+        if held && halley_done(fl, x, dz, slope, tol) {
             return Some(accept(fl, xn, Some(z + dz), None, need_h));
         }
         x = xn;
