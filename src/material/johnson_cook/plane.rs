@@ -736,12 +736,27 @@ impl JohnsonCook {
             return Ok((0.0, sy_floor, 0.0, 0.0, 0.0));
         }
         // Rate-free branch (below the kink, or Δt = 0, or the kink beyond
-        // the bracket): Newton in Δγ from the upper end, as the 3D core.
+        // the bracket): Newton in Δγ from the upper end, as the 3D core, or
+        // (temperature held, hardened point) from the root of the model
+        // linear in Δγ, q_tr − σ₀ − (3μ + H₀)Δγ = 0 (σ₀, H₀ at Δγ = 0):
+        // one or two residuals fewer, and none at the far end, where
+        // Δγ/ε̄ᵖₙ is large and εⁿ needs an exp/ln pair.
         let tol = 1e-14 * q_tr;
         let mut x = hi;
-        let mut ev = match start {
-            Some(e) => e,
-            None => fl.eval(x, fl.pow_n(x, None), None),
+        let predicted = if held && fl.eqps_n > EQPS_FLOOR {
+            let h0 = fl.n * fl.b * fl.en_n * fl.inv_eqps * fl.th0;
+            let x0 = (q_tr - (fl.a + fl.b * fl.en_n) * fl.th0) / (fl.mu3 + h0);
+            (x0 > lo && x0 < hi).then_some(x0)
+        } else {
+            None
+        };
+        let mut ev = match (predicted, start) {
+            (Some(x0), _) => {
+                x = x0;
+                fl.eval(x, fl.pow_n(x, None), None)
+            }
+            (None, Some(e)) => e,
+            (None, None) => fl.eval(x, fl.pow_n(x, None), None),
         };
         for _ in 0..MAX_ITER {
             if ev.r.abs() <= tol || hi - lo <= 4.0 * f64::EPSILON * hi {
@@ -949,8 +964,9 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
         return None;
     }
     let b = sigma0 * fl.c;
-    let ab = (fl.q_tr - sigma0) / b;
-    let v = lambert_w_exp(ab + (s0 * xk / b).ln());
+    let inv_b = 1.0 / b;
+    let ab = (fl.q_tr - sigma0) * inv_b;
+    let v = lambert_w_exp(ab + (s0 * xk * inv_b).ln());
     // One Newton step on the model with the cross term H₀x C z restored:
     // F = −H₀x C z at z_W (x_W = x_k e^{z_W} = b v/S₀), −F′ = b + S₀x +
     // H₀C x (1 + z).
