@@ -104,7 +104,7 @@
 //! in the same sense; `tests/jc_plane_fast.rs` checks it against the 3D
 //! core and the finite-difference tests check both.
 
-use super::{half_log_divided_difference, JohnsonCook, EQPS_FLOOR, MAX_ITER};
+use super::{JohnsonCook, EQPS_FLOOR, MAX_ITER};
 use crate::material::{MaterialError, PointInput, PointOutput, Tangent2};
 
 /// What the return map hands back: Δγ, σ_y, H = dσ_y/dΔγ along the
@@ -137,6 +137,8 @@ struct Flow {
     mu3: f64,
     kappa: f64,
     q_tr: f64,
+    /// 1/q_tr (set with q_tr, past the elastic screen).
+    inv_q: f64,
     eqps_n: f64,
     /// 1/ε̄ᵖₙ (0 at ε̄ᵖₙ = 0): the binomial series' t = Δγ/ε̄ᵖₙ without a
     /// division per residual.
@@ -487,6 +489,7 @@ impl JohnsonCook {
             mu3: 3.0 * mu,
             kappa: self.heating,
             q_tr: 0.0,
+            inv_q: 0.0,
             eqps_n,
             inv_eqps: 0.0,
             t: temperature,
@@ -509,11 +512,10 @@ impl JohnsonCook {
         }
         let (dgamma, sy, hh, sq, h_free) =
             self.return_map_fast(&mut flow, q2, dt, tangent.is_some())?;
-        let q_tr = flow.q_tr;
         let plastic = dgamma > 0.0;
         // 1 − a = 3μΔγ/q_tr, kept as such (b_e below needs it unrounded).
         let one_minus_a = if plastic {
-            3.0 * mu * dgamma / q_tr
+            3.0 * mu * dgamma * flow.inv_q
         } else {
             0.0
         };
@@ -589,9 +591,10 @@ impl JohnsonCook {
             let (c2, nb) = if plastic {
                 // ε₁ − ε₂ = u atanh(u)/u, N̄_a = dev_a/√(Σ dev²).
                 let d12 = rad * inv_mean * ath;
-                let inv_norm = 1.0 / dev_sq.sqrt();
+                // 1/√(Σ dev²) = √6 μ/q_tr.
+                let inv_norm = 6.0_f64.sqrt() * mu * flow.inv_q;
                 (
-                    6.0 * mu * mu * (dgamma / q_tr - (1.0 - sq) / (3.0 * mu + hh)),
+                    6.0 * mu * mu * (dgamma * flow.inv_q - (1.0 - sq) / (3.0 * mu + hh)),
                     [
                         (0.5 * d12 - delta * THIRD) * inv_norm,
                         (-0.5 * d12 - delta * THIRD) * inv_norm,
@@ -608,7 +611,8 @@ impl JohnsonCook {
                     *v = (k + c1 * (delta - 1.0 / 3.0) + c2 * nb[ia] * nb[ib]) / (2.0 * lam[ib]);
                 }
             }
-            let g12 = c1 * half_log_divided_difference(lam[0], lam[1]);
+            // (ln λ₁ − ln λ₂)/(2(λ₁ − λ₂)) = (ε₁ − ε₂)/(2ρ) = (atanh(u)/u)/(2m).
+            let g12 = c1 * 0.5 * ath * inv_mean;
             // Q = [[c, −s], [s, c]] (columns n₁, n₂), row-major.
             let q = [c, -s, s, c];
             // MQ and Qᵀ F⁻ᵀ.
@@ -681,6 +685,7 @@ impl JohnsonCook {
         }
         let q_tr = q2.sqrt();
         fl.q_tr = q_tr;
+        fl.inv_q = 1.0 / q_tr;
         if fl.eqps_n > 0.0 {
             fl.en_n = (fl.n * fl.eqps_n.ln()).exp();
             fl.inv_eqps = 1.0 / fl.eqps_n;
@@ -916,24 +921,31 @@ fn halley_done(fl: &Flow, x: f64, dz: f64, slope: f64, tol: f64) -> bool {
     2.0 * k * d * d * d * x * slope <= 0.1 * tol
 }
 
-/// W(eˡ) (Lambert's W of eˡ, i.e. the root v > 0 of v + ln v = l) to a
-/// relative 5·10⁻⁵: the start v₀ = l − ln l + ln l/l (l > 1) or the Padé
-/// form X(1 + 4X/3)/(1 + 7X/3 + 5X²/6), X = eˡ (l ≤ 1), both within 8%,
-/// then one Halley step on v + ln v − l (cubic: 8% → 4.3·10⁻⁵ at worst
-/// over l ∈ [−8, 15], checked against a converged W). NaN if l is not
-/// finite.
+/// W(X), X = r eᵃ (Lambert's W, i.e. the root v > 0 of v + ln v = l,
+/// l = ln X = a + ln r), to a relative 5·10⁻⁵: the start is the Padé form
+/// X(1 + 4X/3)/(1 + 7X/3 + 5X²/6) for X ≤ e (l ≤ 1) or v₀ = l − ln l +
+/// ln l/l beyond, both within 8%, then one Halley step on v + ln v − l
+/// (cubic: 8% → 4.3·10⁻⁵ at worst over l ∈ [−8, 15], checked against a
+/// converged W). For X ≤ e this takes one exp and one ln (f = v₀ +
+/// ln(v₀/X)), beyond it three ln. NaN if X is not finite and positive.
 #[inline]
-fn lambert_w_exp(l: f64) -> f64 {
-    let v0 = if l > 1.0 {
-        let ll = l.ln();
-        l - ll + ll / l
+fn lambert_w_exp(a: f64, r: f64) -> f64 {
+    let x = if a < 700.0 {
+        r * a.exp()
     } else {
-        let x = l.exp();
-        x * (1.0 + 4.0 * THIRD * x) / (1.0 + 7.0 * THIRD * x + 5.0 / 6.0 * x * x)
+        f64::INFINITY
+    };
+    let (v0, f) = if x <= std::f64::consts::E {
+        let v0 = x * (1.0 + 4.0 * THIRD * x) / (1.0 + 7.0 * THIRD * x + 5.0 / 6.0 * x * x);
+        (v0, v0 + (v0 / x).ln())
+    } else {
+        let l = a + r.ln();
+        let ll = l.ln();
+        let v0 = l - ll + ll / l;
+        (v0, v0 + v0.ln() - l)
     };
     // f = v + ln v − l, f′ = (1 + v)/v, f″ = −1/v²:
     // dv = −2 f f′/(2f′² − f f″) = −2 f v (1 + v)/(2(1 + v)² + f).
-    let f = v0 + v0.ln() - l;
     let vp = 1.0 + v0;
     v0 - 2.0 * f * v0 * vp / (2.0 * vp * vp + f)
 }
@@ -963,15 +975,16 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
     if !(s0 > 0.0) {
         return None;
     }
+    let inv_s0 = 1.0 / s0;
     let b = sigma0 * fl.c;
     let inv_b = 1.0 / b;
     let ab = (fl.q_tr - sigma0) * inv_b;
-    let v = lambert_w_exp(ab + (s0 * xk * inv_b).ln());
+    let v = lambert_w_exp(ab, s0 * xk * inv_b);
     // One Newton step on the model with the cross term H₀x C z restored:
     // F = −H₀x C z at z_W (x_W = x_k e^{z_W} = b v/S₀), −F′ = b + S₀x +
     // H₀C x (1 + z).
     let zw = ab - v;
-    let xw = b * v / s0;
+    let xw = b * v * inv_s0;
     let mut z = zw - h0 * xw * fl.c * zw / (b + s0 * xw + h0 * fl.c * xw * (1.0 + zw));
     if !(z > 0.0 && z < 700.0) {
         return None;
