@@ -603,12 +603,13 @@ impl JohnsonCook {
             } else {
                 (0.0, [0.0; 2])
             };
-            // dg[a][b] = D_ab/(2λ_b), a, b ∈ {1, 2}.
+            // dg[a][b] = D_ab/(2λ_b), a, b ∈ {1, 2} (two divisions).
+            let half_inv = [0.5 / lam[0], 0.5 / lam[1]];
             let mut dg = [[0.0; 2]; 2];
             for (ia, row) in dg.iter_mut().enumerate() {
                 for (ib, v) in row.iter_mut().enumerate() {
-                    let delta = if ia == ib { 1.0 } else { 0.0 };
-                    *v = (k + c1 * (delta - 1.0 / 3.0) + c2 * nb[ia] * nb[ib]) / (2.0 * lam[ib]);
+                    let kron = if ia == ib { 1.0 } else { 0.0 };
+                    *v = (k + c1 * (kron - THIRD) + c2 * nb[ia] * nb[ib]) * half_inv[ib];
                 }
             }
             // (ln λ₁ − ln λ₂)/(2(λ₁ − λ₂)) = (ε₁ − ε₂)/(2ρ) = (atanh(u)/u)/(2m).
