@@ -928,9 +928,10 @@ fn halley_done(fl: &Flow, x: f64, dz: f64, slope: f64, tol: f64) -> bool {
 /// ln l/l beyond, both within 8%, then one Halley step on v + ln v − l
 /// (cubic: 8% → 4.3·10⁻⁵ at worst over l ∈ [−8, 15], checked against a
 /// converged W). For X ≤ e this takes one exp and one ln (f = v₀ +
-/// ln(v₀/X)), beyond it three ln. NaN if X is not finite and positive.
+/// ln(v₀/X)), beyond it three ln. Returns (v₁, v₀, f(v₀)); NaN if X is
+/// not finite and positive.
 #[inline]
-fn lambert_w_exp(a: f64, r: f64) -> f64 {
+fn lambert_w_exp(a: f64, r: f64) -> (f64, f64, f64) {
     let x = if a < 700.0 {
         r * a.exp()
     } else {
@@ -948,7 +949,7 @@ fn lambert_w_exp(a: f64, r: f64) -> f64 {
     // f = v + ln v − l, f′ = (1 + v)/v, f″ = −1/v²:
     // dv = −2 f f′/(2f′² − f f″) = −2 f v (1 + v)/(2(1 + v)² + f).
     let vp = 1.0 + v0;
-    v0 - 2.0 * f * v0 * vp / (2.0 * vp * vp + f)
+    (v0 - 2.0 * f * v0 * vp / (2.0 * vp * vp + f), v0, f)
 }
 
 /// The rate-branch root from a predicted start (ε̄ᵖₙ > 0, C > 0; module
@@ -980,17 +981,29 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
     let b = sigma0 * fl.c;
     let inv_b = 1.0 / b;
     let ab = (fl.q_tr - sigma0) * inv_b;
-    let v = lambert_w_exp(ab, s0 * xk * inv_b);
+    let (v, v0, f0) = lambert_w_exp(ab, s0 * xk * inv_b);
     // One Newton step on the model with the cross term H₀x C z restored:
     // F = −H₀x C z at z_W (x_W = x_k e^{z_W} = b v/S₀), −F′ = b + S₀x +
     // H₀C x (1 + z).
     let zw = ab - v;
     let xw = b * v * inv_s0;
-    let mut z = zw - h0 * xw * fl.c * zw / (b + s0 * xw + h0 * fl.c * xw * (1.0 + zw));
+    let corr = -h0 * xw * fl.c * zw / (b + s0 * xw + h0 * fl.c * xw * (1.0 + zw));
+    let mut z = zw + corr;
     if !(z > 0.0 && z < 700.0) {
         return None;
     }
-    let mut x = xk * z.exp();
+    // x = x_k e^z without a libm exp when the W start was close: since
+    // ln v₀ = f₀ − v₀ + l (f₀ = v₀ + ln v₀ − l, from the W step) and
+    // l = a/b + ln(S₀x_k/b), x_k e^z = (b v₀/S₀) e^g with
+    // g = z − (a/b − v₀ + f₀) = corr − f₀ − (v − v₀): x and z agree to
+    // round-off.
+    let g = corr - f0 - (v - v0);
+    let eg = if g.abs() <= SERIES_MAX {
+        exp_small(g)
+    } else {
+        g.exp()
+    };
+    let mut x = b * v0 * inv_s0 * eg;
     if !(x > xk && x < hi) {
         return None;
     }
