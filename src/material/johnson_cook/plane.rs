@@ -24,21 +24,43 @@
 //! ```
 //! Every output is an isotropic function of b_tr evaluated through
 //! Q diag(·) Qᵀ, so the choice of basis at ρ = 0 (or the swap of λ₁, λ₂)
-//! changes nothing but round-off; the tangent's divided difference
-//! g₁₂ is the cancellation-free form of the 3D core.
+//! changes nothing but round-off.
+//!
+//! The update itself needs neither ρ nor Q (no square root, one ln fewer):
+//! with u = ρ/m (u² = (h² + b_xy²)/m², 0 ≤ u < 1) and ε_a = ½ ln λ_a,
+//! ```text
+//! ε₁ − ε₂ = ½ ln((1 + u)/(1 − u)) = atanh u,   ln λ₁ + ln λ₂ = ln det B,
+//! tr ε = ½(ln det B + ln b_zz),   δ = ε₃ − ½(ε₁ + ε₂) = ½ ln b_zz − ¼ ln det B,
+//! dev ε = (½(ε₁ − ε₂) − δ/3, −½(ε₁ − ε₂) − δ/3, ⅔δ),
+//! Σ dev² = ½(ε₁ − ε₂)² + ⅔δ²,   q_tr² = 6μ² Σ dev²,
+//! ```
+//! where atanh(u)/u = Σ u²ᵏ/(2k + 1) is a series in u² (libm beyond
+//! u² = 1/64), so (ε₁ − ε₂)² = u²(atanh(u)/u)² needs no root, ln b_zz = 0
+//! for b_zz = 1 (a virgin point) and q_tr = √(q_tr²) is taken only past the
+//! elastic screen. Any in-plane isotropic function with principal values
+//! g₁, g₂ is ½(g₁ + g₂) I + (g₁ − g₂)/(2ρ) (B − m I) (since
+//! Q diag(1, −1) Qᵀ = (B − m I)/ρ), and the divided differences needed are
+//! ρ-free: (ε₁ − ε₂)/ρ = (atanh(u)/u)/m, the tangent's
+//! g₁₂ = (ln λ₁ − ln λ₂)/(2(λ₁ − λ₂)) = (atanh(u)/u)/(2m) (limit 1/(2λ) at
+//! u = 0, no cancellation). ρ, λ₁,₂ = m ± ρ and (c, s) above are formed only
+//! for the tangent.
 //!
 //! # 2. The return map with few transcendental calls
 //!
-//! Per update: three ln for the principal log strains, one exp/ln pair for
-//! ε̄ᵖₙⁿ (only past the elastic screen and only at ε̄ᵖₙ > 0), and on the
-//! rate branch one `exp` per *large* Halley step; everything else is
-//! arithmetic (series exact to round-off).
+//! Per update: two ln for the log strains (one at b_zz = 1), one exp/ln
+//! pair for ε̄ᵖₙⁿ (only past the elastic screen and only at ε̄ᵖₙ > 0), and on
+//! the rate branch of a hardened point one exp and one ln for the predicted
+//! start (below); everything else is arithmetic (series exact to
+//! round-off), with one division per residual (1/ε and 1/Δγ from
+//! w = 1/(εΔγ)) and the reciprocals 1/ε̄ᵖₙ, 1/(T_m − T_r), 1/q_tr hoisted.
 //!
 //! The residual is the 3D core's, r(Δγ) = q_tr − 3μΔγ − σ_y(ε̄ᵖₙ + Δγ,
 //! Δγ/Δt, T(Δγ)), with the same bracket [0, q_tr/3μ], the same split at the
 //! rate kink x_k = ε̇₀Δt, the same bisection fallbacks and the same stopping
-//! rule (|r| ≤ 10⁻¹⁴ q_tr or a bracket of 4 ulps); only the evaluation and
-//! the iteration variable on the rate branch differ:
+//! rule (|r| ≤ 10⁻¹⁴ q_tr or a bracket of 4 ulps, or a last step whose
+//! error bound puts the residual after it below tol/10, below); the
+//! evaluation, the start points and the iteration variable on the rate
+//! branch differ:
 //!
 //! * εⁿ at ε = ε̄ᵖₙ + Δγ: ε̄ᵖₙⁿ is one exp/ln pair per update (instead of
 //!   a `powf` per residual), and then εⁿ = ε̄ᵖₙⁿ (1 + t)ⁿ, t = Δγ/ε̄ᵖₙ, by
@@ -58,7 +80,8 @@
 //!   (σ_h = A + Bεⁿ, σ_h″ = σ_h′(n − 1)/ε, no further transcendental), the
 //!   step is Halley's, dz = 2 r S/(2Δγ S² + r(S + Δγ dH/dΔγ)) (cubic
 //!   convergence), falling back to Newton's r/(Δγ S) when that denominator
-//!   is not positive or with heating. From the kink z = 0 this takes ~3
+//!   is not positive or with heating. From the kink z = 0 (the start where
+//!   the predicted one below does not apply or hands over) this takes ~3
 //!   residuals where Newton in Δγ from the right end takes ~6: r is nearly
 //!   linear in z while the rate term dominates (σ_y C z).
 //! * The kink evaluation is reused: its value with rate factor 1 is the
@@ -68,24 +91,69 @@
 //!   when the temperature is held (`heating = 0`); with `heating > 0`
 //!   T = Tₙ + κΔγ(q_tr − 3μΔγ) changes with every iterate and the factor is
 //!   re-evaluated (T*ᵐ = exp(m ln T*), or T* itself when m = 1).
-//! * Elastic screening without any transcendental: σ_y(ε̄ᵖₙ, 0, T) ≥
-//!   A(1 − T*ᵐ), so q_tr ≤ A(1 − T*ᵐ) is elastic; and, with the temperature
-//!   held, r(x_k) > 0 implies r(0) > 0 (σ_y is nondecreasing in Δγ), so a
-//!   point plastic on the rate branch never evaluates σ_y(ε̄ᵖₙ, 0, T).
+//! * Elastic screening without any transcendental or root: σ_y(ε̄ᵖₙ, 0, T)
+//!   ≥ A(1 − T*ᵐ), so q_tr² ≤ (A(1 − T*ᵐ))² is elastic; past it the yield
+//!   test q_tr > σ_y(ε̄ᵖₙ, 0, T) = σ₀ (monotone r with the temperature held:
+//!   r(0) ≤ 0 is elastic).
+//! * **Predicted start on the rate branch** (ε̄ᵖₙ > 0, C > 0). With the
+//!   hardening linear in Δγ about ε̄ᵖₙ (σ₀ = (A + Bε̄ᵖₙⁿ)(1 − T*ᵐ),
+//!   H₀ = nBε̄ᵖₙⁿ⁻¹(1 − T*ᵐ), plus σ_h d(1 − T*ᵐ)/dT κ q_tr with heating) and
+//!   its cross term with the rate factor dropped, r = 0 on the rate branch
+//!   (Δγ = x_k e^z) is b z + S₀x_k e^z = a, a = q_tr − σ₀, b = σ₀C,
+//!   S₀ = 3μ + H₀, whose root is z = a/b − W(X), X = (S₀x_k/b) e^{a/b}
+//!   (Lambert's W: v = W(X) solves v + ln v = ln X; a Padé or asymptotic
+//!   start within 8% and one Halley step give 4.3·10⁻⁵). One Newton step on
+//!   the model with the cross term H₀Δγ C z restored follows (closed
+//!   form). The model's error is then the curvature of the hardening,
+//!   ½σ_h″Δγ²: on the plate step z is off by ~10⁻⁶ and one residual ends
+//!   the iteration, against four from the kink. Δγ = x_k e^z is formed
+//!   from the W step's own logarithm (x_k e^z = (b v₀/S₀) e^g,
+//!   g = z − (a/b − v₀ + f(v₀)), a series when |g| ≤ 1/64), so Δγ and z agree
+//!   to round-off. Halley steps in z on the true residual follow (Newton's
+//!   with heating); any step outside (x_k, hi) or beyond the series range
+//!   hands over to the kink-started, bracketed iteration, so a root found
+//!   here lies in (x_k, hi) where r is monotone (temperature held): it is
+//!   the root.
+//! * **Predicted start on the rate-free branch** (Δt = 0 or the root below
+//!   the kink; temperature held, ε̄ᵖₙ > 0): Newton in Δγ from
+//!   Δγ₀ = (q_tr − σ₀)/(3μ + H₀) instead of q_tr/3μ (where Δγ/ε̄ᵖₙ is large
+//!   and εⁿ costs an exp/ln pair).
+//! * **Last step taken without its residual**, only where its error bound
+//!   puts the residual after it ≤ tol/10 (so the stopping rule holds with a
+//!   10× margin): Newton in Δγ (rate-free, held): error (r″/2r′)dΔγ², so the
+//!   residual after is ≈ ½|H′|dΔγ², H′ = σ_h′(n − 1)/ε (1 − T*ᵐ), taken when
+//!   |H′|dΔγ² ≤ tol/10 and |dΔγ| ≤ 10⁻³ε; Halley in z (rate branch, held):
+//!   error ≤ K|dz|³, K ≤ ρ₂²/4 + ρ₃/6 with ρ₂ = 1 + |n − 1| + 2C ≥
+//!   |r_zz/r_z| and ρ₃ = 1 + 3|n − 1| + |(n − 1)(n − 2)| + 3C(1 + |n − 1|)
+//!   ≥ |r_zzz/r_z| (every z-derivative of 3μx_k e^z equals the first,
+//!   σ_h″Δγ² = σ_h′Δγ (n − 1)Δγ/ε, σ_h‴Δγ³ = σ_h′Δγ (n − 1)(n − 2)(Δγ/ε)²,
+//!   Δγ/ε ≤ 1, z > 0), taken when 2KΔγS|dz|³ ≤ tol/10 and |dz| ≤ 10⁻³.
+//!   σ_y there is q_tr − 3μΔγ (the residual is below the tolerance); H,
+//!   s_q are evaluated at the accepted Δγ only when the tangent is formed,
+//!   so update and update-with-tangent return the same Δγ, bit for bit.
 //!
 //! # 3. Update and tangent in 2×2 blocks
 //!
 //! With a = 1 − 3μΔγ/q_tr and ε_a = ½ ln λ_a (a = 1, 2, 3):
 //! ```text
 //! ε_e,a = ⅓ tr ε + a dev(ε)_a,   τ_a = K tr ε + 2μ a dev(ε)_a,
-//! τ_xx = c²τ₁ + s²τ₂,  τ_yy = s²τ₁ + c²τ₂,  τ_xy = cs(τ₁ − τ₂),  τ_zz = τ₃,
+//! Σ ε_e,a² = (tr ε)²/3 + a² Σ dev²,
+//! τ (in-plane) = ½(τ₁ + τ₂) I + g (B − m I),   τ_zz = τ₃ = K tr ε + ⁴⁄₃μaδ,
+//! ½(τ₁ + τ₂) = K tr ε − ⅔μaδ,   g = (τ₁ − τ₂)/(2ρ) = μa (atanh(u)/u)/m,
 //! P = τ F⁻ᵀ (2×2),  σ = τ/J,
-//! b_e,a = exp(2ε_e,a) = λ_a exp(−2(1 − a) dev(ε)_a)   (a = 1, 2; the
-//!        series of e^d, since 1 − a = 3μΔγ/q_tr is small in a step),
-//! b_e,3 = λ₁λ₂λ₃/(b_e,1 b_e,2)  (det b_e = det b_tr: the exponential map
-//!        is isochoric),
+//! b_e,a = exp(2ε_e,a) = λ_a exp(−2(1 − a) dev(ε)_a) = λ_a e^ᾱ e^{±β},
+//!        ᾱ = ⅔(1 − a)δ,  β = −(1 − a)(ε₁ − ε₂)   (a = 1, 2),
+//! ½(b_e,1 + b_e,2) = m e^ᾱ (cosh β − (1 − a) u² (atanh(u)/u) shc β),
+//! (b_e,1 − b_e,2)/(2ρ) = e^ᾱ (cosh β − (1 − a)(atanh(u)/u) shc β),
+//!        shc β = sinh β/β; e^ᾱ, cosh β, shc β by their series (β² =
+//!        (1 − a)²(ε₁ − ε₂)², 1 − a = 3μΔγ/q_tr is small in a step),
+//! b_e,3 = λ₃ e^{−2ᾱ}  (det b_e = det b_tr: the exponential map is
+//!        isochoric),
 //! C_p⁻¹ = F⁻¹ b_e F⁻ᵀ (in-plane block),  C⁻¹_p,zz = b_e,3.
 //! ```
+//! (With λ₁ = m + ρ: b_e,1 − b_e,2 = ρ(e₁ + e₂) + m(e₁ − e₂), e₁,₂ = e^{ᾱ±β},
+//! and m(e₁ − e₂)/(2ρ) = m e^ᾱ sinh β/ρ = −(1 − a) e^ᾱ (atanh(u)/u) shc β;
+//! ρβ = −(1 − a) m u² atanh(u)/u.)
 //! Tangent: Derivation (ii)–(v) of the 3D core for the four in-plane unit
 //! dF = e_k⊗e_l. Because Q₃ₖ = 0 and M_l3 = (C_p⁻¹Fᵀ)_l3 = 0 for in-plane
 //! k, l, d̂b_a3 = d̂b_33 = 0: only the 2×2 block of d̂b is non-zero, and
@@ -974,7 +1042,7 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
     // σ_h (d(1 − T*ᵐ)/dT) κ q_tr at Δγ = 0 joins the hardening slope.
     let h0 = fl.n * fl.b * fl.en_n * fl.inv_eqps * fl.th0 + sh0 * fl.dth0 * fl.kappa * fl.q_tr;
     let s0 = fl.mu3 + h0;
-    if !(s0 > 0.0) {
+    if s0.is_nan() || s0 <= 0.0 {
         return None;
     }
     let inv_s0 = 1.0 / s0;
@@ -1013,14 +1081,14 @@ fn predicted_rate_root(fl: &Flow, xk: f64, hi: f64, need_h: bool) -> Option<Retu
             return Some((x, ev.sy, ev.h, ev.sq, ev.h_free));
         }
         let slope = fl.mu3 + ev.h;
-        if !(slope > 0.0) {
+        if slope.is_nan() || slope <= 0.0 {
             return None;
         }
         // Halley in z with the temperature held; Newton's r/(Δγ S) with
         // heating (no dH/dΔγ there, and no early acceptance).
         let dz = if held {
             let den = 2.0 * x * slope * slope + ev.r * (slope + x * ev.dh);
-            if !(den > 0.0) {
+            if den.is_nan() || den <= 0.0 {
                 return None;
             }
             2.0 * ev.r * slope / den
