@@ -343,8 +343,14 @@ const CUTBACKS: usize = 6;
 /// 0.6875, 0.71875, …, 1: the increment is not enlarged again after a
 /// cut-back). Five of them fell from 6 to 5 with the plane-strain
 /// Johnson–Cook path, whose tangent keeps the rate-free and rate slopes
-/// apart (the 3D core's H − H_rate lost digits near first yield).
-const SUB_ITERATIONS: [usize; 19] = [5, 6, 6, 6, 6, 6, 6, 6, 5, 5, 5, 6, 6, 6, 6, 5, 6, 6, 5];
+/// apart (the 3D core's H − H_rate lost digits near first yield). Two more
+/// (the 17th and 18th) fell from 6 to 5 with the faster plane-strain
+/// update of 2026-12-18 (issue 17: log strains without eigenvalues, a
+/// closed-form first guess): stress and tangent agree with the 3D core to
+/// 1.3e-11 / 8.8e-13 (tests/jc_plane_fast.rs), so the difference is which
+/// side of the yield surface the last bits put a point at the first
+/// iteration (see `ITERATIONS_FINE` in tests/verification_thick_cylinder.rs).
+const SUB_ITERATIONS: [usize; 19] = [5, 6, 6, 6, 6, 6, 6, 6, 5, 5, 5, 6, 6, 6, 6, 5, 5, 5, 5];
 
 /// The two linear-solver routes (Cholesky of K + αBᵀB with Uzawa, and LU
 /// of the saddle matrix) solve the same Newton iterations: same iteration

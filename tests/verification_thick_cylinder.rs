@@ -180,7 +180,9 @@ end = 1.0e-6
 /// tangent is elastic or elasto-plastic is decided by the last bits; the
 /// fast path and the 3D core agree to 4e-13 in stress and tangent on this
 /// material (checked over 400 states), and both converge quadratically.
-const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 5, 4, 5, 5, 5, 5, 6, 6];
+/// Re-pinned with the faster plane-strain update of 2026-12-18 (issue 17):
+/// the 15th step −1, the 19th +1, for the same reason.
+const ITERATIONS_FINE: [usize; STEPS] = [2, 2, 2, 2, 2, 2, 2, 2, 2, 2, 4, 5, 4, 5, 4, 5, 5, 6, 7];
 
 #[test]
 fn spo_751_pressurised_cylinder_outer_displacement() {
