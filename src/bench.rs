@@ -379,7 +379,7 @@ pub fn explicit_step(
     schemes: &[ps::Integration],
     masses: &[ps::MassKind],
     material: BenchMaterial,
-) -> Result<(), crate::Error> {
+) -> Result<(), crate::run::RunError> {
     println!("Memory bandwidth (STREAM-style, 128 MiB arrays, best of 5; writes counted twice):\n");
     println!("| threads | read [GB/s] | copy [GB/s] | triad [GB/s] |");
     println!("|---|---|---|---|");
@@ -402,7 +402,8 @@ pub fn explicit_step(
             for &mass in masses {
                 let p = bench_problem(spacing, integration, mass, material);
                 let t0 = Instant::now();
-                let (model, info) = crate::scene::build(&p, true)?;
+                let (model, info) =
+                    crate::scene::build(&p, true).map_err(crate::run::RunError::Build)?;
                 let setup = t0.elapsed().as_secs_f64();
                 let mut solver = Explicit::new(model, info.dt, 1e9)
                     .map_err(|e| crate::run::RunError::Numerical(e, "bench".into()))?;

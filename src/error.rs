@@ -50,6 +50,7 @@ impl Error {
             },
             Error::Matrices(crate::matrices::MatricesError::Tangent(_)) => 3,
             Error::Matrices(crate::matrices::MatricesError::Output(_)) => 4,
+            Error::Matrices(crate::matrices::MatricesError::Build(_)) => 2,
         }
     }
 }

@@ -34,6 +34,7 @@ pub mod discretization;
 pub mod error;
 pub mod fracture;
 pub mod geometry;
+pub mod linalg;
 pub mod material;
 pub mod material_point;
 pub mod matrices;

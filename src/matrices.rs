@@ -58,6 +58,8 @@ pub enum MatricesError {
     /// The tangent could not be set up at the initial state (a material
     /// point failed at u = 0).
     Tangent(NewtonError),
+    /// The scene could not be built.
+    Build(crate::scene::BuildError),
 }
 
 impl std::fmt::Display for MatricesError {
@@ -65,6 +67,7 @@ impl std::fmt::Display for MatricesError {
         match self {
             MatricesError::Output(e) => write!(f, "{e}"),
             MatricesError::Tangent(e) => write!(f, "tangent at the initial state: {e}"),
+            MatricesError::Build(e) => write!(f, "{e}"),
         }
     }
 }
@@ -130,11 +133,11 @@ const DOFS: &str = "displacement dof (I, i) -> 2I + i (0-based; x then y of part
 /// Builds the scene of `p` (already checked: `prepared` from
 /// [`crate::scene::check_prepared`]) and writes its operators into `out`
 /// (created if missing; existing files of the same names are replaced).
-pub fn write(p: &Problem, prepared: Prepared, out: &Path) -> Result<Report, crate::Error> {
+pub fn write(p: &Problem, prepared: Prepared, out: &Path) -> Result<Report, MatricesError> {
     // The folder first, so a bad --out fails before the (possibly long) build.
     std::fs::create_dir_all(out)
         .map_err(|e| MatricesError::Output(OutputError::io(out, "create output folder", e)))?;
-    let (model, _info) = crate::scene::build_prepared(p, prepared)?;
+    let (model, _info) = crate::scene::build_prepared(p, prepared).map_err(MatricesError::Build)?;
     let n = model.n();
     let rho = model.material.density();
     let area: f64 = model.rule.weights.iter().sum();

@@ -7,12 +7,11 @@
 use crate::discretization::{CellGrid, IntegrationRule, MlsParams, ShapeTable};
 use crate::material::Material;
 use crate::physics::constraints::{ConstraintRow, Constraints};
+use crate::physics::heat::HeatMode;
 use crate::physics::heat::{HeatSystem, ThermalConstants};
+use crate::physics::mass::Mass;
 use crate::physics::momentum::Transpose;
 use crate::physics::traction::TractionLoad;
-use crate::problem::schema::HeatMode;
-use crate::solver::mass::Mass;
-use crate::time::arkode::ImexSettings;
 
 /// The heat part of a model (only when the scene has heat on).
 #[derive(Debug, Clone)]
@@ -99,4 +98,15 @@ impl Model {
                 h.initial_points.len() * 16 + h.system.as_ref().map_or(0, |s| s.bytes())
             })
     }
+}
+
+/// Settings of the heat integrator (ARKODE, src/time/arkode.rs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImexSettings {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance [K].
+    pub atol: f64,
+    /// Step limit per [`Imex::advance`] call.
+    pub max_steps: usize,
 }

@@ -28,8 +28,8 @@
 //! column at set-up and the correction costs one extra mass solve per step.
 
 use crate::discretization::ShapeTable;
-use crate::solver::cholesky::{DenseCholesky, FactorError};
-use crate::solver::mass::Mass;
+use crate::linalg::cholesky::{DenseCholesky, FactorError};
+use crate::physics::mass::Mass;
 
 /// One constraint row: Σ_I N_I(X_J) a · v_I = value × ramp(t).
 #[derive(Debug, Clone)]

@@ -31,9 +31,25 @@ use rayon::prelude::*;
 use crate::discretization::{
     shape_row, CellGrid, IntegrationRule, MlsError, MlsParams, Visibility,
 };
+use crate::physics::mass::assemble_scalar;
 use crate::physics::momentum::Transpose;
 use crate::physics::traction::segment_quadrature;
-use crate::solver::mass::assemble_scalar;
+
+/// How the temperature evolves.
+#[derive(Debug, Clone, Copy, Default, serde::Deserialize, serde::Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum HeatMode {
+    /// Isothermal: no temperature storage at all (the default: a scene
+    /// computes only the physics it asks for).
+    #[default]
+    Off,
+    /// ΔT = β Δwᵖ / (ρ c_p) at each integration point; no conduction, no
+    /// global system.
+    Adiabatic,
+    /// C Ṫ = −K T + Q_plastic + boundary terms, advanced by SUNDIALS ARKODE
+    /// adaptive IMEX (conduction implicit, plastic heating explicit).
+    Diffusive,
+}
 
 /// Thermal constants of the body.
 #[derive(Debug, Clone, Copy, PartialEq)]

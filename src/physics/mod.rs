@@ -4,5 +4,6 @@
 pub mod constraints;
 pub mod heat;
 pub mod impactor;
+pub mod mass;
 pub mod momentum;
 pub mod traction;

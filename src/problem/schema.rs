@@ -201,21 +201,9 @@ pub struct InitialCrack {
     pub segment: [Vec2; 2],
 }
 
-/// How the temperature evolves.
-#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum HeatMode {
-    /// Isothermal: no temperature storage at all (the default: a scene
-    /// computes only the physics it asks for).
-    #[default]
-    Off,
-    /// ΔT = β Δwᵖ / (ρ c_p) at each integration point; no conduction, no
-    /// global system.
-    Adiabatic,
-    /// C Ṫ = −K T + Q_plastic + boundary terms, advanced by SUNDIALS ARKODE
-    /// adaptive IMEX (conduction implicit, plastic heating explicit).
-    Diffusive,
-}
+/// How the temperature evolves (defined beside the heat physics, which
+/// the model and the time integrator read it from).
+pub use crate::physics::heat::HeatMode;
 
 /// The `[heat]` section.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]

@@ -108,16 +108,8 @@ extern "C" {
     fn ARKStepFree(mem: *mut *mut c_void);
 }
 
-/// Integrator settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImexSettings {
-    /// Relative tolerance.
-    pub rtol: f64,
-    /// Absolute tolerance [K].
-    pub atol: f64,
-    /// Step limit per [`Imex::advance`] call.
-    pub max_steps: usize,
-}
+/// Integrator settings (typed settings of the model).
+pub use crate::model::ImexSettings;
 
 /// ARKODE's counters, cumulative since creation.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -38,7 +38,7 @@ use rayon::prelude::*;
 
 /// The temperature state a model starts with.
 pub fn initial_thermal(model: &Model, t0: f64) -> Result<Thermal, FailureCause> {
-    use crate::problem::schema::HeatMode;
+    use crate::physics::heat::HeatMode;
     let Some(h) = &model.heat else {
         return Ok(Thermal::Off);
     };

@@ -10,8 +10,8 @@
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use rayon::prelude::*;
 
-use super::cholesky::{FactorError, SparseCholesky};
 use crate::discretization::IntegrationRule;
+use crate::linalg::cholesky::{FactorError, SparseCholesky};
 use crate::physics::momentum::Transpose;
 
 /// A mass matrix with its solver.
