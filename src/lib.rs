@@ -3,6 +3,10 @@
 //! Element-free Galerkin (MLS, linear basis, cubic B-spline weight) in 2D
 //! plane strain, total Lagrangian, explicit central differences. The layout
 //! follows the program of a simulation: set-up → assemble → solve → output.
+//! Every `crate::` import points down the ladder of tests/layers.rs
+//! (drivers → scene → problem → time → solver → model → physics →
+//! fracture → material, discretization → geometry → linalg, output,
+//! analytical).
 //!
 //! | module | what it holds |
 //! |---|---|
@@ -10,12 +14,13 @@
 //! | [`geometry`] | body shapes, notches, holes, particle placement, smoothing cells |
 //! | [`discretization`] | weights, MLS shape functions, neighbour grid, integration rules |
 //! | [`material`] | the `Material` trait, elastic models, Johnson–Cook |
-//! | [`fracture`] | loss of stability (acoustic tensor), cohesive law |
+//! | [`fracture`] | loss of stability (acoustic tensor), cohesive law, cracked particles, growth rules |
 //! | [`matrices`] | `cpm matrices`: mass, tangent, heat capacity and conductivity in Matrix Market format |
 //! | [`material_point`] | `cpm material`: one material point along a strain path |
-//! | [`physics`] | weak-form terms: momentum, constraints, tractions |
-//! | [`solver`] | mass matrices and sparse factorisations (faer) |
-//! | [`time`] | central differences and the stable step |
+//! | [`physics`] | weak-form terms: momentum, mass matrices, constraints, tractions, heat, impactor |
+//! | [`solver`] | the consistent tangent and the quasi-static Newton solver (re-exports `linalg::cholesky`, `physics::mass`) |
+//! | [`linalg`] | sparse and dense Cholesky (faer) |
+//! | [`time`] | central differences, the run state (`State`, `Workspace`), crack growth, heat (ARKODE), the stable step |
 //! | [`model`], [`scene`] | the discrete model and how a problem builds it |
 //! | [`run`] | the driver: time loop, output, failure handling |
 //! | [`study`] | `cpm study`: grids of runs, CSV and SVG/PNG charts |

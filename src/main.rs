@@ -184,69 +184,14 @@ fn dispatch(cmd: Command) -> Result<(), cpm::Error> {
             let (study, problem) = if vary.is_empty() {
                 cpm::study::load(&file)?
             } else {
-                let bad = |m: String| cpm::study::StudyError::Input {
-                    file: "--vary".into(),
-                    message: m,
-                };
-                let mut v = Vec::new();
-                for spec in &vary {
-                    let (k, vals) = spec
-                        .split_once('=')
-                        .ok_or_else(|| bad(format!("{spec}: expected key.path=v1,v2,...")))?;
-                    let values = vals.split(',').map(cpm::problem::parse_value).collect();
-                    v.push(cpm::study::Vary {
-                        key: k.to_string(),
-                        values,
-                    });
-                }
-                let reference = match reference.parse::<f64>() {
-                    Ok(x) => cpm::study::Reference::Value(x),
-                    Err(_) => cpm::study::Reference::Named(reference),
-                };
-                (
-                    cpm::study::Study {
-                        title: file.display().to_string(),
-                        problem: file.display().to_string(),
-                        quantity,
-                        reference,
-                        offset: 0.0,
-                        out: out.display().to_string(),
-                        set: Vec::new(),
-                        vary: v,
-                        jobs: 1,
-                        failures: cpm::study::Failures::Stop,
-                    },
-                    file.clone(),
-                )
+                cpm::study::from_command_line(&file, &vary, quantity, &reference, &out)?
             };
             let exe = std::env::current_exe().map_err(|e| cpm::study::StudyError::Input {
                 file: "cpm".into(),
                 message: format!("cannot find the cpm executable: {e}"),
             })?;
             let rows = cpm::study::run(&study, &problem, &exe, jobs, !quiet)?;
-            println!(
-                "{}",
-                study
-                    .vary
-                    .iter()
-                    .map(|v| v.key.as_str())
-                    .collect::<Vec<_>>()
-                    .join(" | ")
-                    + " | wall [s] | particles | steps | quantity | error | max energy excess | outcome"
-            );
-            for r in &rows {
-                println!(
-                    "{} | {:.3} | {} | {} | {:.6e} | {:.3e} | {:.2e} | {}",
-                    r.values.join(" | "),
-                    r.wall_seconds,
-                    r.particles,
-                    r.steps,
-                    r.quantity,
-                    r.error,
-                    r.max_energy_excess,
-                    r.outcome
-                );
-            }
+            print!("{}", cpm::study::table(&study, &rows));
             if !quiet {
                 eprintln!(
                     "cpm study: results in {}/study.csv, error.svg/.png, cost.svg/.png",

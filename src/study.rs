@@ -138,6 +138,80 @@ pub enum StudyError {
     Output(crate::output::OutputError),
 }
 
+/// A study given on the command line (`cpm study FILE --vary key=v1,v2
+/// …`): FILE is the problem itself, compared by `quantity` against
+/// `reference` (a number, or the name of a published value), one job,
+/// stopping at the first failure.
+pub fn from_command_line(
+    file: &Path,
+    vary: &[String],
+    quantity: String,
+    reference: &str,
+    out: &Path,
+) -> Result<(Study, PathBuf), StudyError> {
+    let bad = |m: String| StudyError::Input {
+        file: "--vary".into(),
+        message: m,
+    };
+    let mut v = Vec::new();
+    for spec in vary {
+        let (k, vals) = spec
+            .split_once('=')
+            .ok_or_else(|| bad(format!("{spec}: expected key.path=v1,v2,...")))?;
+        let values = vals.split(',').map(crate::problem::parse_value).collect();
+        v.push(Vary {
+            key: k.to_string(),
+            values,
+        });
+    }
+    let reference = match reference.parse::<f64>() {
+        Ok(x) => Reference::Value(x),
+        Err(_) => Reference::Named(reference.to_string()),
+    };
+    Ok((
+        Study {
+            title: file.display().to_string(),
+            problem: file.display().to_string(),
+            quantity,
+            reference,
+            offset: 0.0,
+            out: out.display().to_string(),
+            set: Vec::new(),
+            vary: v,
+            jobs: 1,
+            failures: Failures::Stop,
+        },
+        file.to_path_buf(),
+    ))
+}
+
+/// The study's rows as the table `cpm study` prints: the varied keys,
+/// wall time, particles, steps, the quantity, its error, the largest
+/// energy excess and the outcome, `|`-separated, one line per run.
+pub fn table(study: &Study, rows: &[StudyRow]) -> String {
+    let mut t = study
+        .vary
+        .iter()
+        .map(|v| v.key.as_str())
+        .collect::<Vec<_>>()
+        .join(" | ")
+        + " | wall [s] | particles | steps | quantity | error | max energy excess | outcome\n";
+    for r in rows {
+        t.push_str(&format!(
+            "{} | {:.3} | {} | {} | {:.6e} | {:.3e} | {:.2e} | {}\n",
+            r.values.join(" | "),
+            r.wall_seconds,
+            r.particles,
+            r.steps,
+            r.quantity,
+            r.error,
+            r.max_energy_excess,
+            r.outcome
+        ));
+    }
+    t
+}
+
 /// One row of the study.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct StudyRow {
