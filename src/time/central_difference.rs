@@ -25,13 +25,12 @@
 //! times that during the first 20 steps: the start-up offset of a step
 //! load, see `check_energy`), or when any energy is not finite.
 
-#[path = "cracking.rs"]
-mod cracking;
-
 use crate::model::Model;
 use crate::physics::constraints::ramp;
 use crate::physics::momentum::{internal_force, Enrichment, PointFailure, PointStates};
 use crate::solver::mass::Mass;
+use crate::time::cracking::Growth;
+use crate::time::heat::heat_stage;
 use crate::time::heat::{Adiabatic, Diffusive, HeatState, Thermal};
 pub use crate::time::state::{ModelState, ShapeValues, State, Workspace};
 use rayon::prelude::*;
@@ -853,18 +852,40 @@ impl Explicit {
         self.state.dt_prev = self.state.dt;
         self.state.step += 1;
         self.forces()?;
-        if let Some(every) = self.model.growth.as_ref().map(|g| g.every) {
-            if self.state.step.is_multiple_of(every) {
-                self.grow_cracks()?;
-            }
-        }
-        let every = self.model.stability_every;
-        if every > 0 && self.state.step.is_multiple_of(every) {
-            self.check_stability()?;
-        }
-        self.heat()?;
+        self.stages()?;
         std::mem::swap(&mut self.state.hist_old, &mut self.state.hist_new);
         Ok(())
+    }
+
+    /// The stages after a force evaluation, in order: crack growth
+    /// (`fracture.growth.every`), the stability check (`stability_every`),
+    /// then heating. Each is a function of its own module that borrows
+    /// the parts of the run it reads and changes ([`Growth`],
+    /// [`heat_stage`]), not a method of the integrator; they see the same
+    /// F, Δt, temperature and committed history as the force evaluation
+    /// (the history swap follows them).
+    fn stages(&mut self) -> Result<(), NumericalFailure> {
+        let step = self.state.step;
+        let grow = self
+            .model
+            .growth
+            .as_ref()
+            .is_some_and(|g| step.is_multiple_of(g.every));
+        let every = self.model.stability_every;
+        let check = every > 0 && step.is_multiple_of(every);
+        let mut growth = Growth {
+            model: &mut self.model,
+            state: &mut self.state,
+            thermal: &self.thermal,
+            ws: &mut self.ws,
+        };
+        if grow {
+            growth.grow_cracks()?;
+        }
+        if check {
+            growth.check_stability()?;
+        }
+        heat_stage(&self.model, &mut self.state, &mut self.thermal)
     }
 
     /// Switches on the adaptive step ([`AdaptiveStep`]).
@@ -914,81 +935,6 @@ impl Explicit {
             self.state.dt_control
         };
         Ok(())
-    }
-
-    /// The acoustic-tensor check at every integration point with the
-    /// algorithmic tangent of the step just evaluated (same F, dt,
-    /// temperature and committed history as the force evaluation; a scratch
-    /// history takes the update's output).
-    fn check_stability(&mut self) -> Result<(), NumericalFailure> {
-        use rayon::prelude::*;
-        let m = &self.model;
-        let (l, mu) = m.material.lame();
-        let scale = mu * (l + 2.0 * mu);
-        let hl = m.material.history_len();
-        let temps = self.thermal.point_temperatures();
-        let np = m.rule.len();
-        self.state.stability.resize(np, 0.0);
-        let (f, hist_old, dt) = (&self.state.points.f, &self.state.hist_old, self.state.dt);
-        let failure = self
-            .state
-            .stability
-            .par_iter_mut()
-            .enumerate()
-            .with_min_len(256)
-            .try_for_each(|(g, s)| {
-                let input = crate::material::PointInput {
-                    f: f[g],
-                    dt,
-                    temperature: temps.map(|t| t[g]),
-                };
-                let a = crate::material::with_history_scratch(hl, |hn| {
-                    m.material
-                        .stability_tangent(&input, &hist_old[g * hl..(g + 1) * hl], hn)
-                })
-                .map_err(|error| PointFailure::new(&m.rule, g, error))?;
-                *s = crate::fracture::stability(&a).det_min / scale;
-                Ok(())
-            });
-        if let Err(p) = failure {
-            return Err(NumericalFailure {
-                step: self.state.step,
-                time: self.state.time,
-                cause: FailureCause::Material(p),
-            });
-        }
-        self.state.unstable_points = self.state.stability.iter().filter(|&&x| x <= 0.0).count();
-        if self.state.unstable_points > 0 && self.state.first_unstable.is_none() {
-            self.state.first_unstable = Some(self.state.time);
-        }
-        Ok(())
-    }
-
-    /// Plastic work of the step just evaluated, and its heating.
-    fn heat(&mut self) -> Result<(), NumericalFailure> {
-        let m = &self.model;
-        if m.material.dissipates() {
-            self.state.plastic_work += self
-                .state
-                .points
-                .out
-                .iter()
-                .zip(&m.rule.weights)
-                .map(|(o, w)| w * o.plastic_work)
-                .sum::<f64>();
-        }
-        self.thermal
-            .after_step(
-                &m.rule,
-                &m.transpose,
-                &self.state.points.out,
-                self.state.time,
-            )
-            .map_err(|e| NumericalFailure {
-                step: self.state.step,
-                time: self.state.time,
-                cause: FailureCause::Heat(e),
-            })
     }
 
     /// Brings the temperature up to the current time (before output).

@@ -1,12 +1,18 @@
-//! The growth check of the explicit solver: the cracking rules of
+//! The growth stage of the explicit run: the cracking rules of
 //! [`crate::fracture::growth`] applied at the crack fronts after a force
 //! evaluation (same F, Δt, temperature and committed history as that
-//! evaluation).
+//! evaluation), and the acoustic-tensor stability check. [`Growth`]
+//! borrows the parts of the run it reads and changes: the model (its crack
+//! set and, for cut cracks, its shape tables), the run state, the
+//! temperatures and the workspace; the integrator calls it after each
+//! force evaluation (`Explicit::stages`).
 
-use super::{Explicit, FailureCause, NumericalFailure};
+use super::{FailureCause, NumericalFailure, State, Workspace};
 use crate::fracture::growth::segment_direction;
 use crate::fracture::{Crack, Mode};
+use crate::model::Model;
 use crate::physics::momentum::PointFailure;
+use crate::time::heat::Thermal;
 
 /// A place where a crack may advance: a crack tip or an unused notch tip.
 struct Front {
@@ -34,7 +40,20 @@ fn unit(v: [f64; 2]) -> [f64; 2] {
     }
 }
 
-impl Explicit {
+/// The growth stage over the parts of a run.
+pub struct Growth<'a> {
+    /// The model: its crack set grows; with `growth.cut` its shape rows are
+    /// rebuilt.
+    pub model: &'a mut Model,
+    /// The run state: enriched unknowns, grown cracks, stability map.
+    pub state: &'a mut State,
+    /// The temperatures the criteria read.
+    pub thermal: &'a Thermal,
+    /// The rebuild buffers.
+    pub ws: &'a mut Workspace,
+}
+
+impl Growth<'_> {
     /// Loss of material stability at integration point g: None while
     /// stable, else the score 10 + (threshold − indicator) (so that
     /// stability-critical candidates outrank the stress criterion), the
@@ -274,7 +293,7 @@ impl Explicit {
                 }
                 _ => continue,
             };
-            let mass = lumped_mass(&self.model, c.particle);
+            let mass = lumped_mass(self.model, c.particle);
             // The piece of the crack path this particle adds: from the
             // crack's last cracked particle (or its notch tip) to X.
             let prev = self.state.grown[crack_index]
@@ -341,7 +360,7 @@ impl Explicit {
     }
 }
 
-impl Explicit {
+impl Growth<'_> {
     /// Band enrichment of grown crack `ci` after its path gained a vertex
     /// (src/fracture/cracks.rs). The path is the notch axis up to the
     /// apex, the crack's particles and the tip point. Every particle I not
@@ -479,7 +498,7 @@ impl Explicit {
             set.provisional[c] = false;
         }
         for (i, normal, own) in owns {
-            let mass = lumped_mass(&self.model, i);
+            let mass = lumped_mass(self.model, i);
             let set = self.model.cracks.as_mut().expect("growth has a crack set");
             set.push(i, normal, mass, ci as u32, mode, self.state.time, None, own);
             self.state.crack_state.push([0.0; 2]);
@@ -607,6 +626,54 @@ impl Explicit {
         let r = &mut self.state.rebuilt;
         r.rows += a.rows + b.rows;
         r.dropped += a.dropped + b.dropped + raised;
+    }
+
+    /// The acoustic-tensor check at every integration point with the
+    /// algorithmic tangent of the step just evaluated (same F, dt,
+    /// temperature and committed history as the force evaluation; a scratch
+    /// history takes the update's output).
+    pub(super) fn check_stability(&mut self) -> Result<(), NumericalFailure> {
+        use rayon::prelude::*;
+        let m = &self.model;
+        let (l, mu) = m.material.lame();
+        let scale = mu * (l + 2.0 * mu);
+        let hl = m.material.history_len();
+        let temps = self.thermal.point_temperatures();
+        let np = m.rule.len();
+        self.state.stability.resize(np, 0.0);
+        let (f, hist_old, dt) = (&self.state.points.f, &self.state.hist_old, self.state.dt);
+        let failure = self
+            .state
+            .stability
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(256)
+            .try_for_each(|(g, s)| {
+                let input = crate::material::PointInput {
+                    f: f[g],
+                    dt,
+                    temperature: temps.map(|t| t[g]),
+                };
+                let a = crate::material::with_history_scratch(hl, |hn| {
+                    m.material
+                        .stability_tangent(&input, &hist_old[g * hl..(g + 1) * hl], hn)
+                })
+                .map_err(|error| PointFailure::new(&m.rule, g, error))?;
+                *s = crate::fracture::stability(&a).det_min / scale;
+                Ok(())
+            });
+        if let Err(p) = failure {
+            return Err(NumericalFailure {
+                step: self.state.step,
+                time: self.state.time,
+                cause: FailureCause::Material(p),
+            });
+        }
+        self.state.unstable_points = self.state.stability.iter().filter(|&&x| x <= 0.0).count();
+        if self.state.unstable_points > 0 && self.state.first_unstable.is_none() {
+            self.state.first_unstable = Some(self.state.time);
+        }
+        Ok(())
     }
 }
 

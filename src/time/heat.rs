@@ -392,3 +392,29 @@ pub fn explicit_stable_step(system: &HeatSystem) -> Result<f64, FactorError> {
     }
     Ok(2.0 / lambda)
 }
+
+/// The heat stage after a force evaluation: the plastic work of the step
+/// just evaluated, Wᵖ += Σ_g w_g Δwᵖ_g, and its heating
+/// ([`Thermal::after_step`]).
+pub fn heat_stage(
+    m: &crate::model::Model,
+    state: &mut crate::time::State,
+    thermal: &mut Thermal,
+) -> Result<(), crate::time::NumericalFailure> {
+    if m.material.dissipates() {
+        state.plastic_work += state
+            .points
+            .out
+            .iter()
+            .zip(&m.rule.weights)
+            .map(|(o, w)| w * o.plastic_work)
+            .sum::<f64>();
+    }
+    thermal
+        .after_step(&m.rule, &m.transpose, &state.points.out, state.time)
+        .map_err(|e| crate::time::NumericalFailure {
+            step: state.step,
+            time: state.time,
+            cause: crate::time::FailureCause::Heat(e),
+        })
+}

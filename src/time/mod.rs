@@ -3,6 +3,7 @@
 
 pub mod arkode;
 pub mod central_difference;
+pub mod cracking;
 pub mod heat;
 pub mod stable_step;
 pub mod state;
