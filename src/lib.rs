@@ -4,7 +4,7 @@
 //! plane strain, total Lagrangian, explicit central differences. The layout
 //! follows the program of a simulation: set-up → assemble → solve → output.
 //! Every `crate::` import points down the ladder of tests/layers.rs
-//! (drivers → scene → problem → time → solver → model → physics →
+//! (drivers → scene → problem → time → model → solver → physics →
 //! fracture → material, discretization → geometry → linalg, output,
 //! analytical).
 //!

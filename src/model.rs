@@ -110,3 +110,62 @@ pub struct ImexSettings {
     /// Step limit per [`Imex::advance`] call.
     pub max_steps: usize,
 }
+
+impl crate::solver::newton::QuasiStaticSystem for Model {
+    fn n(&self) -> usize {
+        Model::n(self)
+    }
+
+    fn rule(&self) -> &crate::discretization::IntegrationRule {
+        &self.rule
+    }
+
+    fn transpose(&self) -> &crate::physics::momentum::Transpose {
+        &self.transpose
+    }
+
+    fn material(&self) -> &dyn crate::material::Material {
+        self.material.as_ref()
+    }
+
+    /// The rows of B from the model's collocated constraints: the
+    /// quasi-static rows when the scene has a preload phase, else the
+    /// scene's rows (their values read as displacements at λ = 1); a row
+    /// of particle J in direction a is (2I + i, N_I(X_J) a_i) over J's
+    /// nodal shape row.
+    fn constraint_rows(&self) -> (Vec<Vec<(usize, f64)>>, Vec<f64>) {
+        let nodal = &self.nodal;
+        let rows = self
+            .quasi_static_rows
+            .as_deref()
+            .unwrap_or(self.constraints.rows());
+        let mut b_rows = Vec::with_capacity(rows.len());
+        let mut g_bar = Vec::with_capacity(rows.len());
+        for r in rows {
+            let mut row = Vec::new();
+            for e in nodal.range(r.particle) {
+                let i = nodal.index[e] as usize;
+                for (c, &a) in r.dir.iter().enumerate() {
+                    if a != 0.0 {
+                        row.push((2 * i + c, nodal.n[e] * a));
+                    }
+                }
+            }
+            b_rows.push(row);
+            g_bar.push(r.value);
+        }
+        (b_rows, g_bar)
+    }
+
+    /// Σ of the model's traction loads at full value.
+    fn external_force(&self) -> Vec<[f64; 2]> {
+        let mut f = vec![[0.0; 2]; self.n()];
+        for t in &self.tractions {
+            for &(i, v) in &t.force {
+                f[i as usize][0] += v[0];
+                f[i as usize][1] += v[1];
+            }
+        }
+        f
+    }
+}

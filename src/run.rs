@@ -1877,7 +1877,7 @@ fn run_conduction(
 pub fn quasi_static_phase(
     q: &crate::problem::schema::QuasiStatic,
     model: Model,
-    on_step: impl FnMut(&crate::solver::newton::Newton),
+    on_step: impl FnMut(&crate::solver::newton::Newton<Model>),
 ) -> Result<Preloaded, crate::solver::newton::NewtonError> {
     quasi_static_phase_from(q, model, None, on_step).map_err(|e| match e {
         PhaseError::Newton(e) => e,
@@ -1900,7 +1900,7 @@ pub fn quasi_static_phase_from(
     q: &crate::problem::schema::QuasiStatic,
     model: Model,
     resume: Option<crate::solver::newton::NewtonState>,
-    on_step: impl FnMut(&crate::solver::newton::Newton),
+    on_step: impl FnMut(&crate::solver::newton::Newton<Model>),
 ) -> Result<Preloaded, PhaseError> {
     use crate::solver::newton::{external_force, Newton, NewtonParams};
     let params = NewtonParams {

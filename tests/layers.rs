@@ -10,8 +10,9 @@
 use std::path::{Path, PathBuf};
 
 /// The rungs, top first: the drivers, the scene (problem → model), the
-/// problem format, the time integrator, the quasi-static solver, the
-/// discrete model, the weak-form terms, then fracture, materials,
+/// problem format, the time integrator, the discrete model, the
+/// quasi-static solver (which sees the model only through its
+/// `QuasiStaticSystem` trait), the weak-form terms, then fracture, materials,
 /// discretisation, geometry, and the helpers at the bottom.
 const LADDER: &[&[&str]] = &[
     &["main", "lib", "error", "bench"],
@@ -20,8 +21,8 @@ const LADDER: &[&[&str]] = &[
     &["scene"],
     &["problem"],
     &["time"],
-    &["solver"],
     &["model"],
+    &["solver"],
     &["physics"],
     &["fracture"],
     &["material", "discretization"],

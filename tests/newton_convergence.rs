@@ -84,7 +84,7 @@ const ITERATIONS: [usize; 4] = [3, 5, 8, 8];
 
 /// Newton on the notched plate (h = 0.5 mm, pull 46 µm) in four load steps
 /// at the default tolerance: the set-up shared by the regression tests.
-fn four_step_newton() -> Newton {
+fn four_step_newton() -> Newton<cpm::model::Model> {
     let model = notched_plate(0.5e-3, PULL);
     let n = model.n();
     let params = NewtonParams {
@@ -315,7 +315,7 @@ fn cut_back_recovers_a_failed_increment() {
     // measured 0.09%: 5.685e6 vs 5.679e6 N/m at 46 µm).
     // Top-edge reaction: the y force of rows from boundary[1] is −μ_r (the
     // row sums Σ_I N_I = 1 by the partition of unity).
-    let reaction = |s: &Newton| -> f64 {
+    let reaction = |s: &Newton<cpm::model::Model>| -> f64 {
         s.model
             .constraints
             .rows()

@@ -87,8 +87,10 @@ use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
 use super::tangent::Tangent;
+use crate::discretization::IntegrationRule;
+use crate::material::Material;
 use crate::material::{PointInput, PointOutput, Tangent2};
-use crate::model::Model;
+use crate::physics::momentum::Transpose;
 use crate::physics::momentum::{deformation_gradient, for_each_point, gather, PointFailure};
 
 /// Newton parameters. Each default says why.
@@ -678,46 +680,36 @@ impl Augmented {
     }
 }
 
-/// The constraint rows of B as (dof 2I + i, N_I(X_J) a_i), and ḡ (the
-/// full prescribed values, read as displacements), from the model's
-/// collocated constraints.
-#[allow(clippy::type_complexity)]
-pub fn constraint_rows(model: &Model) -> (Vec<Vec<(usize, f64)>>, Vec<f64>) {
-    let nodal = &model.nodal;
-    // The quasi-static rows when the scene has a preload phase, else the
-    // scene's rows (their values read as displacements at λ = 1).
-    let rows = model
-        .quasi_static_rows
-        .as_deref()
-        .unwrap_or(model.constraints.rows());
-    let mut b_rows = Vec::with_capacity(rows.len());
-    let mut g_bar = Vec::with_capacity(rows.len());
-    for r in rows {
-        let mut row = Vec::new();
-        for e in nodal.range(r.particle) {
-            let i = nodal.index[e] as usize;
-            for (c, &a) in r.dir.iter().enumerate() {
-                if a != 0.0 {
-                    row.push((2 * i + c, nodal.n[e] * a));
-                }
-            }
-        }
-        b_rows.push(row);
-        g_bar.push(r.value);
-    }
-    (b_rows, g_bar)
+/// The system the quasi-static Newton solver solves: the discretisation
+/// of r(u) = f_int(u) − λ f_ext with B u = λ ḡ. The solver reads nothing
+/// else of the model (src/model.rs implements it for `Model`).
+pub trait QuasiStaticSystem {
+    /// Number of particles (2 displacement unknowns each).
+    fn n(&self) -> usize;
+    /// The integration rule (points, weights, shape rows).
+    fn rule(&self) -> &IntegrationRule;
+    /// The transpose of its shape table (the gather of f_int, the tangent's
+    /// pattern).
+    fn transpose(&self) -> &Transpose;
+    /// The material at the points.
+    fn material(&self) -> &dyn Material;
+    /// The constraint rows of B as (dof 2I + i, N_I(X_J) a_i), and ḡ (the
+    /// full prescribed values, read as displacements at λ = 1).
+    #[allow(clippy::type_complexity)]
+    fn constraint_rows(&self) -> (Vec<Vec<(usize, f64)>>, Vec<f64>);
+    /// f_ext at λ = 1.
+    fn external_force(&self) -> Vec<[f64; 2]>;
 }
 
-/// Σ of the model's traction loads at full value (the f_ext of λ = 1).
-pub fn external_force(model: &Model) -> Vec<[f64; 2]> {
-    let mut f = vec![[0.0; 2]; model.n()];
-    for t in &model.tractions {
-        for &(i, v) in &t.force {
-            f[i as usize][0] += v[0];
-            f[i as usize][1] += v[1];
-        }
-    }
-    f
+/// The constraint rows of a system ([`QuasiStaticSystem::constraint_rows`]).
+#[allow(clippy::type_complexity)]
+pub fn constraint_rows<S: QuasiStaticSystem>(system: &S) -> (Vec<Vec<(usize, f64)>>, Vec<f64>) {
+    system.constraint_rows()
+}
+
+/// f_ext at λ = 1 of a system ([`QuasiStaticSystem::external_force`]).
+pub fn external_force<S: QuasiStaticSystem>(system: &S) -> Vec<[f64; 2]> {
+    system.external_force()
 }
 
 /// The committed state of the quasi-static phase after a converged
@@ -746,11 +738,12 @@ pub struct NewtonState {
     pub cholesky: bool,
 }
 
-/// The quasi-static Newton solver and its state.
+/// The quasi-static Newton solver and its state, over the system `S` it
+/// solves (the model: `Newton<Model>`).
 #[derive(Debug)]
-pub struct Newton {
-    /// The model.
-    pub model: Model,
+pub struct Newton<S: QuasiStaticSystem> {
+    /// The system (handed back at the end).
+    pub model: S,
     /// Parameters.
     pub params: NewtonParams,
     /// Displacement coefficients u (committed state).
@@ -778,7 +771,7 @@ pub struct Newton {
     mu_trial: Vec<f64>,
 }
 
-impl Newton {
+impl<S: QuasiStaticSystem> Newton<S> {
     /// Solves with the LU of the saddle matrix instead of Cholesky + Uzawa
     /// (for comparisons; see [`SaddleSystem::force_lu`]).
     pub fn force_lu(&mut self) {
@@ -792,21 +785,17 @@ impl Newton {
 
     /// Sets up at λ = 0: history initialised, the tangent at u = 0
     /// assembled (it fixes the constraint scale), the symbolic LU computed.
-    pub fn new(
-        model: Model,
-        f_ext: Vec<[f64; 2]>,
-        params: NewtonParams,
-    ) -> Result<Self, NewtonError> {
+    pub fn new(model: S, f_ext: Vec<[f64; 2]>, params: NewtonParams) -> Result<Self, NewtonError> {
         let n = model.n();
-        let np = model.rule.len();
-        let hl = model.material.history_len();
+        let np = model.rule().len();
+        let hl = model.material().history_len();
         let mut hist_old = vec![0.0; hl * np];
         if hl > 0 {
             for h in hist_old.chunks_mut(hl) {
-                model.material.init_history(h);
+                model.material().init_history(h);
             }
         }
-        let (b_rows, g_bar) = constraint_rows(&model);
+        let (b_rows, g_bar) = model.constraint_rows();
         let mut tangents = vec![[[0.0; 4]; 4]; np];
         let mut trial = vec![PointOutput::default(); np];
         let mut hist_new = hist_old.clone();
@@ -822,8 +811,8 @@ impl Newton {
             &mut f_int,
         )
         .map_err(NewtonError::Material)?;
-        let mut tangent = Tangent::new(&model.rule, &model.transpose);
-        tangent.assemble(&model.rule, &model.transpose, &tangents);
+        let mut tangent = Tangent::new(model.rule(), model.transpose());
+        tangent.assemble(model.rule(), model.transpose(), &tangents);
         let m = b_rows.len();
         let system = SaddleSystem::new(&tangent, b_rows).map_err(NewtonError::Factor)?;
         let stats = NewtonStats {
@@ -978,7 +967,7 @@ impl Newton {
                 return Err((k, r, None, None));
             }
             self.tangent
-                .assemble(&self.model.rule, &self.model.transpose, &self.tangents);
+                .assemble(self.model.rule(), self.model.transpose(), &self.tangents);
             self.system.refill(&self.tangent);
             if let Err(e) = self.system.factor() {
                 return Err((k, r, None, Some(e)));
@@ -1055,7 +1044,7 @@ impl Newton {
     }
 
     /// Runs all `load_steps` to λ = 1, calling `on_step` after each nominal step.
-    pub fn solve_with(&mut self, on_step: impl FnMut(&Newton)) -> Result<(), NewtonError> {
+    pub fn solve_with(&mut self, on_step: impl FnMut(&Newton<S>)) -> Result<(), NewtonError> {
         self.solve_from(1, on_step)
     }
 
@@ -1064,7 +1053,7 @@ impl Newton {
     pub fn solve_from(
         &mut self,
         first: usize,
-        mut on_step: impl FnMut(&Newton),
+        mut on_step: impl FnMut(&Newton<S>),
     ) -> Result<(), NewtonError> {
         let steps = self.params.load_steps.max(1);
         for s in first..=steps {
@@ -1130,8 +1119,8 @@ impl Newton {
 /// Material update with tangent at every integration point from
 /// `hist_old` into `hist_new` (quasi-static: Δt = 0, room temperature),
 /// then f_int by the deterministic gather of [`crate::physics::momentum`].
-fn evaluate(
-    model: &Model,
+fn evaluate<S: QuasiStaticSystem>(
+    model: &S,
     u: &[[f64; 2]],
     hist_old: &[f64],
     hist_new: &mut [f64],
@@ -1139,9 +1128,9 @@ fn evaluate(
     tangents: &mut [Tangent2],
     f_int: &mut [[f64; 2]],
 ) -> Result<(), PointFailure> {
-    let rule = &model.rule;
+    let rule = model.rule();
     let shapes = &rule.shapes;
-    let material = model.material.as_ref();
+    let material = model.material();
     let hl = material.history_len();
     for_each_point(trial, tangents, hist_new, hl, |g, out, a, hn| {
         let input = PointInput {
@@ -1154,6 +1143,6 @@ fn evaluate(
             .map_err(|error| PointFailure::new(rule, g, error))?;
         Ok(())
     })?;
-    gather(&model.transpose, trial, f_int);
+    gather(model.transpose(), trial, f_int);
     Ok(())
 }
