@@ -1,0 +1,61 @@
+//! Cost of one MLS shape-function row (neighbour walk, weights, the 3×3
+//! moment matrix and its inverse, N and ∇N): `cargo bench --bench mls`.
+//! One thread, `shape_row` called for every point of a 2×2 Gauss rule on a
+//! regular 200 × 200 particle grid, best of five rounds; the set-up cost
+//! that `build_table` spreads over the threads.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use cpm::discretization::mls::ShapeRow;
+use cpm::discretization::{shape_row, CellGrid, MlsParams, SupportShape, Unobstructed};
+
+fn main() {
+    let n = 200;
+    let h = 1e-3;
+    let particles: Vec<[f64; 2]> = (0..n * n)
+        .map(|k| [(k % n) as f64 * h, (k / n) as f64 * h])
+        .collect();
+    // 2×2 Gauss points in every cell between particles.
+    let g = 0.5 / 3f64.sqrt();
+    let mut points = Vec::new();
+    for j in 0..n - 1 {
+        for i in 0..n - 1 {
+            for (a, b) in [(-g, -g), (g, -g), (-g, g), (g, g)] {
+                points.push([(i as f64 + 0.5 + a) * h, (j as f64 + 0.5 + b) * h]);
+            }
+        }
+    }
+    println!("| support | ρ / h | points | ns per row (best of 5) |");
+    println!("|---|---|---|---|");
+    for (name, shape, dil) in [
+        ("circular", SupportShape::Circular, 1.6),
+        ("circular", SupportShape::Circular, 2.5),
+        ("rectangular", SupportShape::Rectangular, 1.6),
+    ] {
+        let params = MlsParams {
+            shape,
+            rho: dil * h,
+        };
+        let grid = CellGrid::new(&particles, params.rho);
+        let mut row = ShapeRow::new();
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t0 = Instant::now();
+            for &x in &points {
+                shape_row(
+                    black_box(x),
+                    &particles,
+                    &grid,
+                    params,
+                    &Unobstructed,
+                    &mut row,
+                )
+                .expect("regular grid");
+                black_box(&row);
+            }
+            best = best.min(t0.elapsed().as_nanos() as f64 / points.len() as f64);
+        }
+        println!("| {name} | {dil} | {} | {best:.1} |", points.len());
+    }
+}
