@@ -5,13 +5,27 @@
 
 use cpm::material::driver::{simple_shear, uniaxial_stress};
 use cpm::material::johnson_cook::{half_log_divided_difference, State3, EQPS_FLOOR};
-use cpm::material::tensor3::{det, mul, mul_nt, mul_tn, von_mises, Tangent3, M3};
+use cpm::material::tensor3::{arr, mat, von_mises, Tangent3, M3};
 use cpm::material::{
     fd_tangent, JohnsonCook, JohnsonCookFlow, Material, NeoHookean, PointInput,
     SaintVenantKirchhoff, Tangent2, FD_TANGENT_STEP,
 };
 
 const T_ROOM: f64 = 293.0;
+
+/// a·b, a·bᵀ, aᵀ·b and det a of row-major 3×3 arrays (via nalgebra).
+fn mul(a: &M3, b: &M3) -> M3 {
+    arr(&(mat(a) * mat(b)))
+}
+fn mul_nt(a: &M3, b: &M3) -> M3 {
+    arr(&(mat(a) * mat(b).transpose()))
+}
+fn mul_tn(a: &M3, b: &M3) -> M3 {
+    arr(&(mat(a).transpose() * mat(b)))
+}
+fn det(a: &M3) -> f64 {
+    mat(a).determinant()
+}
 
 fn flow() -> JohnsonCookFlow {
     JohnsonCookFlow {

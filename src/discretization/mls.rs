@@ -21,6 +21,7 @@
 //! p_,2 = [0, 0, 1/ρ]. A linear basis makes N reproduce linear fields exactly:
 //! Σ N_I = 1, Σ N_I x_I = x, Σ ∇N_I = 0, Σ x_I ⊗ ∇N_I = I.
 
+use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 
 use super::neighbours::CellGrid;
@@ -192,44 +193,37 @@ pub fn shape_row(
     let rho = params.rho;
     let check_vis = vis.near_boundary(x, rho * std::f64::consts::SQRT_2);
     // Weights and shifted basis of the particles in the support.
-    let mut w_list: Vec<(u32, f64, [f64; 2], [f64; 3])> = Vec::with_capacity(32);
+    let mut w_list: Vec<(u32, f64, [f64; 2], Vector3<f64>)> = Vec::with_capacity(32);
     grid.for_each_candidate(x, rho, |k| {
         let xi = particles[k];
         if let Some((w, gw)) = weight(params.shape, x, xi, rho) {
             if w > 0.0 && (!check_vis || vis.visible(x, xi)) {
-                let p = [1.0, (xi[0] - x[0]) / rho, (xi[1] - x[1]) / rho];
+                let p = Vector3::new(1.0, (xi[0] - x[0]) / rho, (xi[1] - x[1]) / rho);
                 w_list.push((k as u32, w, gw, p));
             }
         }
     });
-    let mut a = [[0.0f64; 3]; 3];
-    let mut ax = [[0.0f64; 3]; 3];
-    let mut ay = [[0.0f64; 3]; 3];
+    let mut a = Matrix3::zeros();
+    let mut ax = Matrix3::zeros();
+    let mut ay = Matrix3::zeros();
     for &(_, w, gw, p) in &w_list {
-        for i in 0..3 {
-            for j in 0..3 {
-                let pp = p[i] * p[j];
-                a[i][j] += w * pp;
-                ax[i][j] += gw[0] * pp;
-                ay[i][j] += gw[1] * pp;
-            }
-        }
+        let pp = p * p.transpose();
+        a += pp * w;
+        ax += pp * gw[0];
+        ay += pp * gw[1];
     }
-    let inv = invert3(&a).ok_or(MlsError::SingularMoment {
+    let inv = invert_moment(&a).ok_or(MlsError::SingularMoment {
         at: x,
         neighbours: w_list.len(),
     })?;
-    let p0 = [1.0, 0.0, 0.0];
-    let gamma = mat_vec(&inv, &p0);
-    let ax_g = mat_vec(&ax, &gamma);
-    let ay_g = mat_vec(&ay, &gamma);
-    let gx = mat_vec(&inv, &[-ax_g[0], 1.0 / rho - ax_g[1], -ax_g[2]]);
-    let gy = mat_vec(&inv, &[-ay_g[0], -ay_g[1], 1.0 / rho - ay_g[2]]);
+    let gamma = inv.column(0).into_owned(); // A⁻¹ p(x), p(x) = [1, 0, 0]
+    let gx = inv * (Vector3::new(0.0, 1.0 / rho, 0.0) - ax * gamma);
+    let gy = inv * (Vector3::new(0.0, 0.0, 1.0 / rho) - ay * gamma);
     for &(k, w, gw, p) in &w_list {
-        let gp = dot3(&gamma, &p);
+        let gp = gamma.dot(&p);
         let n = gp * w;
-        let dnx = dot3(&gx, &p) * w + gp * gw[0];
-        let dny = dot3(&gy, &p) * w + gp * gw[1];
+        let dnx = gx.dot(&p) * w + gp * gw[0];
+        let dny = gy.dot(&p) * w + gp * gw[1];
         row.push((k, n, [dnx, dny]));
     }
     Ok(())
@@ -342,38 +336,33 @@ pub fn rebuild_rows(
     r
 }
 
-#[inline]
-fn dot3(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-fn mat_vec(m: &[[f64; 3]; 3], v: &[f64; 3]) -> [f64; 3] {
-    [dot3(&m[0], v), dot3(&m[1], v), dot3(&m[2], v)]
-}
-
-/// Inverse of a symmetric 3×3 matrix by the adjugate; `None` when the matrix
-/// is numerically singular: det ≤ 1e-10 (tr/3)³, i.e. the reciprocal condition
-/// number is below about 1e-10 (a linear basis on nearly collinear particles).
-fn invert3(a: &[[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-    let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-    let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-    let det = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
-    let tr = (a[0][0] + a[1][1] + a[2][2]) / 3.0;
+/// Inverse of the (symmetric) moment matrix by the adjugate; `None` when
+/// it is numerically singular: det ≤ 1e-10 (tr/3)³, i.e. the reciprocal
+/// condition number is below about 1e-10 (a linear basis on nearly
+/// collinear particles). Written out rather than `Matrix3::try_inverse`
+/// (which divides each entry by det instead of multiplying by 1/det): the
+/// last bits of N and ∇N, and with them the Newton iteration pins of the
+/// plastic tests, stay those of the pinned results (docs/performance.md).
+fn invert_moment(a: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let c = |i: usize, j: usize| a[(i, j)];
+    let c00 = c(1, 1) * c(2, 2) - c(1, 2) * c(2, 1);
+    let c01 = c(1, 2) * c(2, 0) - c(1, 0) * c(2, 2);
+    let c02 = c(1, 0) * c(2, 1) - c(1, 1) * c(2, 0);
+    let det = c(0, 0) * c00 + c(0, 1) * c01 + c(0, 2) * c02;
+    let tr = (c(0, 0) + c(1, 1) + c(2, 2)) / 3.0;
     if det.is_nan() || det <= 1e-10 * tr * tr * tr || !det.is_finite() {
         return None;
     }
-    let inv_det = 1.0 / det;
-    let mut m = [[0.0; 3]; 3];
-    m[0][0] = c00 * inv_det;
-    m[0][1] = (a[0][2] * a[2][1] - a[0][1] * a[2][2]) * inv_det;
-    m[0][2] = (a[0][1] * a[1][2] - a[0][2] * a[1][1]) * inv_det;
-    m[1][0] = c01 * inv_det;
-    m[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) * inv_det;
-    m[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) * inv_det;
-    m[2][0] = c02 * inv_det;
-    m[2][1] = (a[0][1] * a[2][0] - a[0][0] * a[2][1]) * inv_det;
-    m[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) * inv_det;
-    Some(m)
+    let d = 1.0 / det;
+    Some(Matrix3::new(
+        c00 * d,
+        (c(0, 2) * c(2, 1) - c(0, 1) * c(2, 2)) * d,
+        (c(0, 1) * c(1, 2) - c(0, 2) * c(1, 1)) * d,
+        c01 * d,
+        (c(0, 0) * c(2, 2) - c(0, 2) * c(2, 0)) * d,
+        (c(0, 2) * c(1, 0) - c(0, 0) * c(1, 2)) * d,
+        c02 * d,
+        (c(0, 1) * c(2, 0) - c(0, 0) * c(2, 1)) * d,
+        (c(0, 0) * c(1, 1) - c(0, 1) * c(1, 0)) * d,
+    ))
 }

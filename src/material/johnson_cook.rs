@@ -124,9 +124,9 @@
 //! [`JohnsonCook::update_plane_via_3d`],
 //! [`JohnsonCook::update_plane_with_tangent_via_3d`].
 
-use super::tensor3::{
-    det, from_spectral, inv_transpose, mul, mul_nt, mul_tn, sym, sym_eigen, Tangent3, I3, M3,
-};
+use nalgebra::{Matrix3, Vector3};
+
+use super::tensor3::{arr, from_spectral, mat, sym, sym_eigen, Tangent3, I3, M3};
 use super::{Material, MaterialError, PointInput, PointOutput, Tangent2, Tensor2};
 
 mod plane;
@@ -426,8 +426,8 @@ impl JohnsonCook {
     /// b_e = F C_p⁻¹ Fᵀ for a plane-strain F and history (post-processing).
     pub fn elastic_left_cauchy_green(f: &Tensor2, history: &[f64]) -> Result<M3, MaterialError> {
         let s = Self::state_from_history(history)?;
-        let f3 = f3_from_plane(f);
-        Ok(sym(&mul(&f3, &mul_nt(&s.cp_inv, &f3))))
+        let f3 = mat(&f3_from_plane(f));
+        Ok(arr(&sym(&(f3 * (mat(&s.cp_inv) * f3.transpose())))))
     }
 
     /// 3D update (history `old` fixed).
@@ -554,13 +554,18 @@ impl JohnsonCook {
         tangent: Option<(&mut Tangent3, bool)>,
         rate_free: bool,
     ) -> Result<Update3, MaterialError> {
-        let j = det(f);
+        let f = mat(f);
+        let j = f.determinant();
         check_step(j, dt, temperature)?;
         let (lam_e, mu) = (self.lambda, self.mu);
         let k = self.bulk();
-        let fit = inv_transpose(f, j);
-        let m = mul_nt(&old.cp_inv, f); // M = C_p⁻¹ Fᵀ
-        let btr = sym(&mul(f, &m));
+        let fit = f
+            .try_inverse()
+            .ok_or(MaterialError::Inverted { det_f: j })?
+            .transpose();
+        let cp_inv_old = mat(&old.cp_inv);
+        let m = cp_inv_old * f.transpose(); // M = C_p⁻¹ Fᵀ
+        let btr = sym(&(f * m));
         let (lam, q) = sym_eigen(&btr);
         if lam.iter().any(|&l| l.is_nan() || l <= 0.0) {
             return Err(MaterialError::Inverted { det_f: j });
@@ -583,26 +588,20 @@ impl JohnsonCook {
         } else {
             1.0
         };
-        let eps_e = [0, 1, 2].map(|i| tr / 3.0 + a * dev[i]);
-        let tau_p = [0, 1, 2].map(|i| k * tr + a * s_tr[i]);
+        let eps_e = Vector3::from_fn(|i, _| tr / 3.0 + a * dev[i]);
+        let tau_p = Vector3::from_fn(|i, _| k * tr + a * s_tr[i]);
         let tau = from_spectral(&q, &tau_p);
-        let p = mul(&tau, &fit);
+        let p = tau * fit;
         // Elastic step: C_p⁻¹ is unchanged exactly (copied, so no round-off
         // drift accumulates over elastic steps) and b_e = b_tr.
         let (be, cp_inv) = if plastic {
             let be = from_spectral(&q, &eps_e.map(|e| (2.0 * e).exp()));
-            (be, sym(&mul_tn(&fit, &mul(&be, &fit))))
+            (be, arr(&sym(&(fit.transpose() * (be * fit)))))
         } else {
             (btr, old.cp_inv)
         };
-        let mut cauchy = tau;
-        for row in cauchy.iter_mut() {
-            for v in row.iter_mut() {
-                *v /= j;
-            }
-        }
-        let ee = eps_e[0] * eps_e[0] + eps_e[1] * eps_e[1] + eps_e[2] * eps_e[2];
-        let energy = 0.5 * lam_e * tr * tr + mu * ee;
+        let cauchy = tau.map(|v| v / j);
+        let energy = 0.5 * lam_e * tr * tr + mu * eps_e.norm_squared();
 
         // `in_plane`: only the columns k, l ∈ {x, y} (plane strain).
         if let Some((at, in_plane)) = tangent {
@@ -618,57 +617,47 @@ impl JohnsonCook {
             let (c2, nb) = if plastic && s_norm > 0.0 {
                 (
                     6.0 * mu * mu * (dgamma / q_tr - (1.0 - sq) / (3.0 * mu + h)),
-                    s_tr.map(|s| s / s_norm),
+                    s_tr / s_norm,
                 )
             } else {
-                (0.0, [0.0; 3])
+                (0.0, Vector3::zeros())
             };
-            // Dg[a][b] = D_ab / (2λ_b): combines (iii) diagonal and (iv).
-            let mut dg = [[0.0; 3]; 3];
-            for (ia, row) in dg.iter_mut().enumerate() {
-                for (ib, v) in row.iter_mut().enumerate() {
-                    let delta = if ia == ib { 1.0 } else { 0.0 };
-                    let d = k + c1 * (delta - 1.0 / 3.0) + c2 * nb[ia] * nb[ib];
-                    *v = d / (2.0 * lam[ib]);
-                }
-            }
+            // Dg_ab = D_ab / (2λ_b): combines (iii) diagonal and (iv).
+            let dg = Matrix3::from_fn(|ia, ib| {
+                let delta = if ia == ib { 1.0 } else { 0.0 };
+                let d = k + c1 * (delta - 1.0 / 3.0) + c2 * nb[ia] * nb[ib];
+                d / (2.0 * lam[ib])
+            });
             // Off-diagonal: G_ab = 2μa · g_ab (divided difference of ½ ln).
-            let mut g = [[0.0; 3]; 3];
-            for ia in 0..3 {
-                for ib in 0..3 {
-                    if ia != ib {
-                        g[ia][ib] = c1 * half_log_divided_difference(lam[ia], lam[ib]);
-                    }
+            let g = Matrix3::from_fn(|ia, ib| {
+                if ia == ib {
+                    0.0
+                } else {
+                    c1 * half_log_divided_difference(lam[ia], lam[ib])
                 }
-            }
-            let mq = mul(&m, &q);
-            let qt_fit = mul_tn(&q, &fit);
+            });
+            let mq = m * q;
+            let qt_fit = q.transpose() * fit;
             let n_cols = if in_plane { 2 } else { 3 };
             for kk in 0..n_cols {
                 for ll in 0..n_cols {
                     // d̂b = X + Xᵀ, X_ab = Q_ka (MQ)_lb  (Derivation (ii)).
-                    let mut dtau = [[0.0; 3]; 3];
-                    for ia in 0..3 {
-                        for ib in 0..3 {
-                            let db = q[kk][ia] * mq[ll][ib] + q[kk][ib] * mq[ll][ia];
-                            if ia == ib {
-                                // diagonal: filled below
-                                dtau[ia][ia] = db; // temporarily d̂b_aa
-                            } else {
-                                dtau[ia][ib] = g[ia][ib] * db;
-                            }
+                    // d̂τ_ab = G_ab d̂b_ab off the diagonal, d̂τ_aa = Σ_b Dg_ab d̂b_bb.
+                    let mut dtau = Matrix3::from_fn(|ia, ib| {
+                        let db = q[(kk, ia)] * mq[(ll, ib)] + q[(kk, ib)] * mq[(ll, ia)];
+                        if ia == ib {
+                            db
+                        } else {
+                            g[(ia, ib)] * db
                         }
-                    }
-                    let dbd = [dtau[0][0], dtau[1][1], dtau[2][2]];
-                    for ia in 0..3 {
-                        dtau[ia][ia] = dg[ia][0] * dbd[0] + dg[ia][1] * dbd[1] + dg[ia][2] * dbd[2];
-                    }
+                    });
+                    dtau.set_diagonal(&(dg * dtau.diagonal()));
                     // dP = Q (d̂τ (Qᵀ F⁻ᵀ)) − P_il F⁻ᵀ_kj.
-                    let dp = mul(&q, &mul(&dtau, &qt_fit));
+                    let dp = q * (dtau * qt_fit);
                     let col = 3 * kk + ll;
                     for i in 0..3 {
                         for jj in 0..3 {
-                            at[3 * i + jj][col] = dp[i][jj] - p[i][ll] * fit[kk][jj];
+                            at[3 * i + jj][col] = dp[(i, jj)] - p[(i, ll)] * fit[(kk, jj)];
                         }
                     }
                 }
@@ -677,11 +666,11 @@ impl JohnsonCook {
 
         let eps_e_t = from_spectral(&q, &eps_e);
         Ok(Update3 {
-            p,
-            kirchhoff: tau,
-            cauchy,
-            be,
-            elastic_strain: eps_e_t,
+            p: arr(&p),
+            kirchhoff: arr(&tau),
+            cauchy: arr(&cauchy),
+            be: arr(&be),
+            elastic_strain: arr(&eps_e_t),
             state: State3 {
                 cp_inv,
                 eqps: old.eqps + dgamma,

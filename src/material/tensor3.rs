@@ -1,7 +1,13 @@
-//! Small dense 3×3 helpers for the 3D constitutive cores (no allocation).
+//! The 3D constitutive cores' tensor types: `M3`, a row-major `m[i][j]`
+//! array, is the exchange format (states, results, tests); the algebra is
+//! done on nalgebra's `Matrix3` ([`mat`], [`arr`] convert). Fourth-order
+//! tensors are 9×9 matrices `a[3i + j][3k + l] = ∂P_ij/∂F_kl`.
 //!
-//! `M3` is row-major `m[i][j]`. Fourth-order tensors are 9×9 matrices
-//! `a[3i + j][3k + l] = ∂P_ij/∂F_kl`.
+//! Kept by hand: the symmetric eigen-decomposition [`sym_eigen`] (cyclic
+//! Jacobi, faster here than `nalgebra::SymmetricEigen`, measured in
+//! docs/performance.md) and [`von_mises`].
+
+use nalgebra::{Matrix3, Vector3};
 
 /// 3×3 matrix, row-major.
 pub type M3 = [[f64; 3]; 3];
@@ -12,135 +18,57 @@ pub type Tangent3 = [[f64; 9]; 9];
 /// Identity.
 pub const I3: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
 
-/// a·b.
+/// Row-major array → `Matrix3`.
 #[inline]
-pub fn mul(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j];
-        }
-    }
-    c
+pub fn mat(a: &M3) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| a[i][j])
 }
 
-/// aᵀ·b.
+/// `Matrix3` → row-major array.
 #[inline]
-pub fn mul_tn(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = a[0][i] * b[0][j] + a[1][i] * b[1][j] + a[2][i] * b[2][j];
-        }
-    }
-    c
+pub fn arr(m: &Matrix3<f64>) -> M3 {
+    [0, 1, 2].map(|i| [0, 1, 2].map(|j| m[(i, j)]))
 }
 
-/// a·bᵀ.
+/// Symmetric part ½(a + aᵀ) (the diagonal is kept exactly).
 #[inline]
-pub fn mul_nt(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in 0..3 {
-            c[i][j] = a[i][0] * b[j][0] + a[i][1] * b[j][1] + a[i][2] * b[j][2];
-        }
-    }
-    c
+pub fn sym(a: &Matrix3<f64>) -> Matrix3<f64> {
+    (a + a.transpose()) * 0.5
 }
 
-/// aᵀ.
+/// Q diag(d) Qᵀ, exactly symmetric.
 #[inline]
-pub fn transpose(a: &M3) -> M3 {
-    [
-        [a[0][0], a[1][0], a[2][0]],
-        [a[0][1], a[1][1], a[2][1]],
-        [a[0][2], a[1][2], a[2][2]],
-    ]
-}
-
-/// det a.
-#[inline]
-pub fn det(a: &M3) -> f64 {
-    a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-}
-
-/// a⁻ᵀ (cofactor / det). The caller checks det ≠ 0.
-#[inline]
-pub fn inv_transpose(a: &M3, det_a: f64) -> M3 {
-    let d = 1.0 / det_a;
-    [
-        [
-            (a[1][1] * a[2][2] - a[1][2] * a[2][1]) * d,
-            (a[1][2] * a[2][0] - a[1][0] * a[2][2]) * d,
-            (a[1][0] * a[2][1] - a[1][1] * a[2][0]) * d,
-        ],
-        [
-            (a[0][2] * a[2][1] - a[0][1] * a[2][2]) * d,
-            (a[0][0] * a[2][2] - a[0][2] * a[2][0]) * d,
-            (a[0][1] * a[2][0] - a[0][0] * a[2][1]) * d,
-        ],
-        [
-            (a[0][1] * a[1][2] - a[0][2] * a[1][1]) * d,
-            (a[0][2] * a[1][0] - a[0][0] * a[1][2]) * d,
-            (a[0][0] * a[1][1] - a[0][1] * a[1][0]) * d,
-        ],
-    ]
-}
-
-/// Q diag(d) Qᵀ.
-#[inline]
-pub fn from_spectral(q: &M3, d: &[f64; 3]) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for i in 0..3 {
-        for j in i..3 {
-            let v = q[i][0] * d[0] * q[j][0] + q[i][1] * d[1] * q[j][1] + q[i][2] * d[2] * q[j][2];
-            c[i][j] = v;
-            c[j][i] = v;
-        }
-    }
-    c
-}
-
-/// Symmetric part ½(a + aᵀ).
-#[inline]
-pub fn sym(a: &M3) -> M3 {
-    let mut c = *a;
-    for i in 0..3 {
-        for j in (i + 1)..3 {
-            let v = 0.5 * (a[i][j] + a[j][i]);
-            c[i][j] = v;
-            c[j][i] = v;
-        }
-    }
-    c
+pub fn from_spectral(q: &Matrix3<f64>, d: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::from_fn(|i, j| {
+        let (i, j) = (i.min(j), i.max(j));
+        q[(i, 0)] * d[0] * q[(j, 0)] + q[(i, 1)] * d[1] * q[(j, 1)] + q[(i, 2)] * d[2] * q[(j, 2)]
+    })
 }
 
 /// Eigen-decomposition of a symmetric 3×3 matrix by cyclic Jacobi rotations:
 /// returns (eigenvalues d, orthonormal eigenvectors as the *columns* of Q)
 /// with a = Q diag(d) Qᵀ.
 ///
-/// Jacobi is used (rather than the closed-form cubic) because it returns an
-/// orthonormal Q to round-off even for repeated or nearly repeated
-/// eigenvalues, which the tangent's divided differences rely on. Entries
-/// that are exactly zero are skipped, so a plane-strain matrix (xz = yz = 0)
-/// costs one rotation. Converges quadratically; at most 32 sweeps.
-pub fn sym_eigen(a: &M3) -> ([f64; 3], M3) {
+/// Jacobi returns an orthonormal Q to round-off even for repeated or nearly
+/// repeated eigenvalues, which the tangent's divided differences rely on.
+/// Entries that are exactly zero are skipped, so a plane-strain matrix
+/// (xz = yz = 0) costs one rotation. Converges quadratically; at most 32
+/// sweeps.
+pub fn sym_eigen(a: &Matrix3<f64>) -> (Vector3<f64>, Matrix3<f64>) {
     let mut m = sym(a);
-    let mut q = I3;
-    let scale = m[0][0].abs() + m[1][1].abs() + m[2][2].abs() + 1e-300;
+    let mut q = Matrix3::identity();
+    let scale = m[(0, 0)].abs() + m[(1, 1)].abs() + m[(2, 2)].abs() + 1e-300;
     for _sweep in 0..32 {
-        let off = m[0][1].abs() + m[0][2].abs() + m[1][2].abs();
+        let off = m[(0, 1)].abs() + m[(0, 2)].abs() + m[(1, 2)].abs();
         if off <= 1e-18 * scale {
             break;
         }
         for (p, r) in [(0usize, 1usize), (0, 2), (1, 2)] {
-            let apr = m[p][r];
+            let apr = m[(p, r)];
             if apr == 0.0 {
                 continue;
             }
-            let theta = (m[r][r] - m[p][p]) / (2.0 * apr);
+            let theta = (m[(r, r)] - m[(p, p)]) / (2.0 * apr);
             let t = if theta.abs() > 1e150 {
                 0.5 / theta
             } else {
@@ -148,26 +76,28 @@ pub fn sym_eigen(a: &M3) -> ([f64; 3], M3) {
             };
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
-            // m ← Jᵀ m J with J = I except J_pp = J_rr = c, J_pr = s, J_rp = −s.
-            for row in m.iter_mut() {
-                let (mkp, mkr) = (row[p], row[r]);
-                row[p] = c * mkp - s * mkr;
-                row[r] = s * mkp + c * mkr;
+            // m ← Jᵀ m J, q ← q J with J = I except J_pp = J_rr = c,
+            // J_pr = s, J_rp = −s.
+            for k in 0..3 {
+                let (mkp, mkr) = (m[(k, p)], m[(k, r)]);
+                m[(k, p)] = c * mkp - s * mkr;
+                m[(k, r)] = s * mkp + c * mkr;
             }
-            let (rp, rr) = (m[p], m[r]);
-            m[p] = [0, 1, 2].map(|k| c * rp[k] - s * rr[k]);
-            m[r] = [0, 1, 2].map(|k| s * rp[k] + c * rr[k]);
-            m[p][r] = 0.0;
-            m[r][p] = 0.0;
-            for row in q.iter_mut() {
-                let qp = row[p];
-                let qr = row[r];
-                row[p] = c * qp - s * qr;
-                row[r] = s * qp + c * qr;
+            for k in 0..3 {
+                let (mpk, mrk) = (m[(p, k)], m[(r, k)]);
+                m[(p, k)] = c * mpk - s * mrk;
+                m[(r, k)] = s * mpk + c * mrk;
+            }
+            m[(p, r)] = 0.0;
+            m[(r, p)] = 0.0;
+            for k in 0..3 {
+                let (qp, qr) = (q[(k, p)], q[(k, r)]);
+                q[(k, p)] = c * qp - s * qr;
+                q[(k, r)] = s * qp + c * qr;
             }
         }
     }
-    ([m[0][0], m[1][1], m[2][2]], q)
+    (m.diagonal(), q)
 }
 
 /// Von Mises equivalent √(3/2 dev(s):dev(s)) of a (symmetric) 3×3 stress.
@@ -199,15 +129,12 @@ mod tests {
             [[1.2, 0.4, 0.0], [0.4, 0.7, 0.0], [0.0, 0.0, 1.0]],
         ];
         for a in cases {
+            let a = mat(&a);
             let (d, q) = sym_eigen(&a);
             let r = from_spectral(&q, &d);
-            let qtq = mul_tn(&q, &q);
-            for i in 0..3 {
-                for j in 0..3 {
-                    assert!((r[i][j] - a[i][j]).abs() < 1e-14 * 3.0);
-                    assert!((qtq[i][j] - I3[i][j]).abs() < 1e-14);
-                }
-            }
+            let qtq = q.transpose() * q;
+            assert!((r - a).amax() < 1e-14 * 3.0);
+            assert!((qtq - Matrix3::identity()).amax() < 1e-14);
         }
     }
 }
