@@ -204,27 +204,33 @@ pub fn wave_speeds(m: &dyn Material) -> (f64, f64) {
     (((l + 2.0 * mu) / rho).sqrt(), (mu / rho).sqrt())
 }
 
+/// Row-major `Tensor2` ↔ `Matrix2`.
+#[inline]
+fn m2(a: &Tensor2) -> nalgebra::Matrix2<f64> {
+    nalgebra::Matrix2::new(a[0], a[1], a[2], a[3])
+}
+
+#[inline]
+fn t2(m: &nalgebra::Matrix2<f64>) -> Tensor2 {
+    [m[(0, 0)], m[(0, 1)], m[(1, 0)], m[(1, 1)]]
+}
+
 /// det of a 2×2 tensor.
 #[inline]
 pub fn det2(a: &Tensor2) -> f64 {
-    a[0] * a[3] - a[1] * a[2]
+    m2(a).determinant()
 }
 
 /// Product a·b of 2×2 tensors.
 #[inline]
 pub fn mul2(a: &Tensor2, b: &Tensor2) -> Tensor2 {
-    [
-        a[0] * b[0] + a[1] * b[2],
-        a[0] * b[1] + a[1] * b[3],
-        a[2] * b[0] + a[3] * b[2],
-        a[2] * b[1] + a[3] * b[3],
-    ]
+    t2(&(m2(a) * m2(b)))
 }
 
 /// Transpose.
 #[inline]
 pub fn transpose2(a: &Tensor2) -> Tensor2 {
-    [a[0], a[2], a[1], a[3]]
+    t2(&m2(a).transpose())
 }
 
 /// Cauchy stress σ = P Fᵀ / J.
