@@ -4,21 +4,27 @@ use crate::problem::ProblemError;
 use crate::run::RunError;
 use crate::scene::BuildError;
 
-/// Every failure cpm reports to a user.
-#[derive(Debug)]
+/// Every failure cpm reports to a user (its message is the inner error's).
+#[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// The problem file is unreadable, malformed or invalid (exit code 2).
-    Problem(ProblemError),
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
     /// The scene could not be built (exit code 2).
-    Build(BuildError),
+    #[error(transparent)]
+    Build(#[from] BuildError),
     /// The run failed (exit code 3 for numerical failures, 4 for I/O).
-    Run(RunError),
+    #[error(transparent)]
+    Run(#[from] RunError),
     /// A material-point run failed (2 wrong material, 3 model failure, 4 I/O).
-    MaterialPoint(crate::material_point::MaterialPointError),
+    #[error(transparent)]
+    MaterialPoint(#[from] crate::material_point::MaterialPointError),
     /// A study failed (2 bad study file, 3 a run failed, 4 I/O).
-    Study(crate::study::StudyError),
+    #[error(transparent)]
+    Study(#[from] crate::study::StudyError),
     /// `cpm matrices` failed (3 the tangent's set-up, 4 I/O).
-    Matrices(crate::matrices::MatricesError),
+    #[error(transparent)]
+    Matrices(#[from] crate::matrices::MatricesError),
 }
 
 impl Error {
@@ -52,51 +58,5 @@ impl Error {
             Error::Matrices(crate::matrices::MatricesError::Output(_)) => 4,
             Error::Matrices(crate::matrices::MatricesError::Build(_)) => 2,
         }
-    }
-}
-
-impl std::fmt::Display for Error {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Error::Problem(e) => write!(f, "{e}"),
-            Error::Build(e) => write!(f, "{e}"),
-            Error::Run(e) => write!(f, "{e}"),
-            Error::MaterialPoint(e) => write!(f, "{e}"),
-            Error::Study(e) => write!(f, "{e}"),
-            Error::Matrices(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for Error {}
-
-impl From<ProblemError> for Error {
-    fn from(e: ProblemError) -> Self {
-        Error::Problem(e)
-    }
-}
-impl From<BuildError> for Error {
-    fn from(e: BuildError) -> Self {
-        Error::Build(e)
-    }
-}
-impl From<RunError> for Error {
-    fn from(e: RunError) -> Self {
-        Error::Run(e)
-    }
-}
-impl From<crate::material_point::MaterialPointError> for Error {
-    fn from(e: crate::material_point::MaterialPointError) -> Self {
-        Error::MaterialPoint(e)
-    }
-}
-impl From<crate::study::StudyError> for Error {
-    fn from(e: crate::study::StudyError) -> Self {
-        Error::Study(e)
-    }
-}
-impl From<crate::matrices::MatricesError> for Error {
-    fn from(e: crate::matrices::MatricesError) -> Self {
-        Error::Matrices(e)
     }
 }

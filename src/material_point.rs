@@ -163,33 +163,21 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// A material-point run failed.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum MaterialPointError {
     /// The path needs a Johnson–Cook material (uniaxial stress uses its 3D core).
+    #[error("path.kind = \"uniaxial_stress\" needs a johnson_cook material")]
     NeedsJohnsonCook,
     /// The model failed.
+    #[error("{0}")]
     Material(MaterialError),
     /// The scene's material could not be built.
+    #[error("{0}")]
     Build(crate::scene::BuildError),
     /// Writing the CSV failed.
+    #[error("{0}")]
     Output(crate::output::OutputError),
 }
-
-impl std::fmt::Display for MaterialPointError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            MaterialPointError::NeedsJohnsonCook => write!(
-                f,
-                "path.kind = \"uniaxial_stress\" needs a johnson_cook material"
-            ),
-            MaterialPointError::Material(e) => write!(f, "{e}"),
-            MaterialPointError::Build(e) => write!(f, "{e}"),
-            MaterialPointError::Output(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for MaterialPointError {}
 
 /// The Johnson–Cook model and its temperature, if the material is one
 /// (and its constants are valid).

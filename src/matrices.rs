@@ -51,28 +51,19 @@ use crate::scene::Prepared;
 use crate::solver::newton::{external_force, Newton, NewtonError, NewtonParams};
 
 /// Why `cpm matrices` failed after the scene was built.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum MatricesError {
     /// The output folder or a file in it could not be written.
+    #[error("{0}")]
     Output(OutputError),
     /// The tangent could not be set up at the initial state (a material
     /// point failed at u = 0).
+    #[error("tangent at the initial state: {0}")]
     Tangent(NewtonError),
     /// The scene could not be built.
+    #[error("{0}")]
     Build(crate::scene::BuildError),
 }
-
-impl std::fmt::Display for MatricesError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            MatricesError::Output(e) => write!(f, "{e}"),
-            MatricesError::Tangent(e) => write!(f, "tangent at the initial state: {e}"),
-            MatricesError::Build(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for MatricesError {}
 
 impl From<OutputError> for MatricesError {
     fn from(e: OutputError) -> Self {

@@ -135,7 +135,11 @@ pub struct ImexStats {
 }
 
 /// ARKODE failed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "ARKODE failed in {call} at t = {time:.6e} s: {name} ({flag}){}",
+    colon_message(message)
+)]
 pub struct ArkodeError {
     /// What was being done ("ARKStepEvolve", "ARKStepCreate", …).
     pub call: &'static str,
@@ -149,21 +153,14 @@ pub struct ArkodeError {
     pub time: f64,
 }
 
-impl std::fmt::Display for ArkodeError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "ARKODE failed in {} at t = {:.6e} s: {} ({})",
-            self.call, self.time, self.name, self.flag
-        )?;
-        if !self.message.is_empty() {
-            write!(f, ": {}", self.message.trim())?;
-        }
-        Ok(())
+/// ": MESSAGE" (trimmed) when ARKODE gave one, else nothing.
+fn colon_message(message: &str) -> String {
+    if message.is_empty() {
+        String::new()
+    } else {
+        format!(": {}", message.trim())
     }
 }
-
-impl std::error::Error for ArkodeError {}
 
 /// What the callbacks see (ARKODE's user data).
 struct Callbacks {
@@ -830,5 +827,32 @@ impl Drop for Imex {
                 sun::SUNContext_Free(&mut self.ctx);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod message_tests {
+    use super::ArkodeError;
+
+    /// The message form users read: the call, the time, ARKODE's flag name
+    /// and number, then its own message when it gave one (trimmed).
+    #[test]
+    fn arkode_error_reads_call_time_flag_and_message() {
+        let mut e = ArkodeError {
+            call: "ARKStepEvolve",
+            flag: -1,
+            name: "ARK_TOO_MUCH_WORK".into(),
+            message: String::new(),
+            time: 1.5e-6,
+        };
+        assert_eq!(
+            e.to_string(),
+            "ARKODE failed in ARKStepEvolve at t = 1.500000e-6 s: ARK_TOO_MUCH_WORK (-1)"
+        );
+        e.message = "  at t = 1.5e-6, mxstep steps taken \n".into();
+        assert_eq!(
+            e.to_string(),
+            "ARKODE failed in ARKStepEvolve at t = 1.500000e-6 s: ARK_TOO_MUCH_WORK (-1): at t = 1.5e-6, mxstep steps taken"
+        );
     }
 }
