@@ -30,19 +30,24 @@ use crate::time::heat::Thermal;
 use crate::time::{Explicit, NumericalFailure};
 
 /// How a run went wrong.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// The scene could not be built.
+    #[error("{0}")]
     Build(scene::BuildError),
     /// Output failed.
-    Output(output::OutputError),
+    #[error("{0}")]
+    Output(#[from] output::OutputError),
     /// The output folder already holds a result and `--force` was not given.
+    #[error("{}: output folder already holds a result (particles.pvd); pass --force to overwrite or choose --out", .0.display())]
     OutputExists(PathBuf),
     /// Another cpm run holds the output folder's lock.
+    #[error("{}: another cpm run is writing to this output folder (it holds {}); wait for it to end or choose another --out", .0.display(), .0.join(LOCK_FILE).display())]
     Locked(PathBuf),
     /// `--restart` cannot resume from this folder: it is not an output
     /// folder, its run is complete, or its files do not match the
     /// checkpoint.
+    #[error("{}: cannot restart: {reason}", dir.display())]
     RestartRefused {
         /// The folder (or path) given.
         dir: PathBuf,
@@ -51,10 +56,13 @@ pub enum RunError {
     },
     /// The run became unstable or a material point failed; the last good
     /// state was written.
+    #[error("{}; last good state written to {}", .0, .1.display())]
     Numerical(NumericalFailure, PathBuf),
     /// A checkpoint could not be written or read.
+    #[error("{0}")]
     Checkpoint(crate::checkpoint::CheckpointError),
     /// SIGINT or SIGTERM: stopped at a step boundary after writing a checkpoint.
+    #[error("{}", interrupted_message(*step, *time, checkpoint.as_deref(), out, resume))]
     Interrupted {
         /// Step reached.
         step: usize,
@@ -72,66 +80,28 @@ pub enum RunError {
     /// The quasi-static phase failed (Newton divergence after all
     /// cut-backs, a factorisation or a material failure); the converged load
     /// steps were written.
+    #[error("quasi-static phase: {}; the converged load steps are in {}", .0, .1.display())]
     Newton(crate::solver::newton::NewtonError, PathBuf),
 }
 
-impl std::fmt::Display for RunError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            RunError::Build(e) => write!(f, "{e}"),
-            RunError::Output(e) => write!(f, "{e}"),
-            RunError::OutputExists(p) => write!(
-                f,
-                "{}: output folder already holds a result (particles.pvd); pass --force to overwrite or choose --out",
-                p.display()
-            ),
-            RunError::Numerical(e, dir) => write!(f, "{e}; last good state written to {}", dir.display()),
-            RunError::Checkpoint(e) => write!(f, "{e}"),
-            RunError::Locked(dir) => write!(
-                f,
-                "{}: another cpm run is writing to this output folder (it holds {}); wait for it to end or choose another --out",
-                dir.display(),
-                dir.join(LOCK_FILE).display()
-            ),
-            RunError::RestartRefused { dir, reason } => {
-                write!(f, "{}: cannot restart: {reason}", dir.display())
-            }
-            RunError::Interrupted {
-                step,
-                time,
-                checkpoint: Some(checkpoint),
-                resume,
-                ..
-            } => write!(
-                f,
-                "interrupted at step {step} (t = {time:.6e} s); checkpoint {} written, the .pvd lists every snapshot so far; resume with: {resume}",
-                checkpoint.display(),
-            ),
-            RunError::Interrupted {
-                step,
-                time,
-                checkpoint: None,
-                out,
-                resume,
-            } => write!(
-                f,
-                "interrupted at step {step} (t = {time:.6e} s); no checkpoint written: {resume}; {} lists every snapshot so far",
-                out.join("particles.pvd").display()
-            ),
-            RunError::Newton(e, dir) => write!(
-                f,
-                "quasi-static phase: {e}; the converged load steps are in {}",
-                dir.display()
-            ),
-        }
-    }
-}
-
-impl std::error::Error for RunError {}
-
-impl From<output::OutputError> for RunError {
-    fn from(e: output::OutputError) -> Self {
-        RunError::Output(e)
+/// The message of an interrupted run: where it stopped, the checkpoint
+/// written and the command that resumes it.
+fn interrupted_message(
+    step: usize,
+    time: f64,
+    checkpoint: Option<&Path>,
+    out: &Path,
+    resume: &str,
+) -> String {
+    match checkpoint {
+        Some(c) => format!(
+            "interrupted at step {step} (t = {time:.6e} s); checkpoint {} written, the .pvd lists every snapshot so far; resume with: {resume}",
+            c.display(),
+        ),
+        None => format!(
+            "interrupted at step {step} (t = {time:.6e} s); no checkpoint written: {resume}; {} lists every snapshot so far",
+            out.join("particles.pvd").display()
+        ),
     }
 }
 

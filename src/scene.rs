@@ -57,9 +57,10 @@ impl Visibility for Domain {
 }
 
 /// Why a scene could not be built.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum BuildError {
     /// The geometry is inconsistent; `key` is the problem-file key.
+    #[error("{key}: {error}")]
     Geometry {
         /// Key path in the problem file.
         key: String,
@@ -67,21 +68,35 @@ pub enum BuildError {
         error: GeometryError,
     },
     /// Shape functions could not be built.
+    #[error("{0}")]
     Mls(MlsError),
     /// The mass matrix failed.
+    #[error("{0}")]
     Mass(MassError),
     /// A factorisation failed.
+    #[error("{0}")]
     Factor(FactorError),
     /// A boundary condition selects no particle.
+    #[error(
+        "{key}: selects no boundary particle (is the segment on the boundary? raise its tolerance)"
+    )]
     EmptyBoundary {
         /// Key path.
         key: String,
     },
     /// The material constants are inconsistent.
+    #[error("material: {0}")]
     Material(String),
     /// The heat system could not be set up.
+    #[error("heat: {0}")]
     Heat(String),
     /// The scene would need more memory than is available.
+    #[error(
+        "the scene needs about {:.2} GiB but only {:.2} GiB are available: coarsen particles.spacing{}",
+        gib(*estimate),
+        gib(*available),
+        lumped_hint(*lumped)
+    )]
     Memory {
         /// Estimated bytes.
         estimate: u64,
@@ -93,35 +108,19 @@ pub enum BuildError {
     },
 }
 
-impl std::fmt::Display for BuildError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            BuildError::Geometry { key, error } => write!(f, "{key}: {error}"),
-            BuildError::Mls(e) => write!(f, "{e}"),
-            BuildError::Mass(e) => write!(f, "{e}"),
-            BuildError::Factor(e) => write!(f, "{e}"),
-            BuildError::Material(e) => write!(f, "material: {e}"),
-            BuildError::Heat(e) => write!(f, "heat: {e}"),
-            BuildError::EmptyBoundary { key } => write!(
-                f,
-                "{key}: selects no boundary particle (is the segment on the boundary? raise its tolerance)"
-            ),
-            BuildError::Memory {
-                estimate,
-                available,
-                lumped,
-            } => write!(
-                f,
-                "the scene needs about {:.2} GiB but only {:.2} GiB are available: coarsen particles.spacing{}",
-                *estimate as f64 / (1u64 << 30) as f64,
-                *available as f64 / (1u64 << 30) as f64,
-                if *lumped { "" } else { " or use discretization.mass = \"lumped\"" }
-            ),
-        }
-    }
+/// Bytes in GiB.
+fn gib(bytes: u64) -> f64 {
+    bytes as f64 / (1u64 << 30) as f64
 }
 
-impl std::error::Error for BuildError {}
+/// The memory refusal's second remedy, unless the scene already uses it.
+fn lumped_hint(lumped: bool) -> &'static str {
+    if lumped {
+        ""
+    } else {
+        " or use discretization.mass = \"lumped\""
+    }
+}
 
 /// What `cpm info` reports and the run summary records.
 #[derive(Debug, Clone, serde::Serialize)]
