@@ -1849,29 +1849,17 @@ pub fn quasi_static_phase(
     model: Model,
     on_step: impl FnMut(&crate::solver::newton::Newton<Model>),
 ) -> Result<Preloaded, crate::solver::newton::NewtonError> {
-    quasi_static_phase_from(q, model, None, on_step).map_err(|e| match e {
-        PhaseError::Newton(e) => e,
-        PhaseError::Restore(_) => unreachable!("nothing is restored"),
-    })
+    let newton = quasi_static_solver(q, model)?;
+    complete_quasi_static(newton, 1, on_step)
 }
 
-/// Why [`quasi_static_phase_from`] stopped.
-#[derive(Debug)]
-pub enum PhaseError {
-    /// Newton failed.
-    Newton(crate::solver::newton::NewtonError),
-    /// The checkpoint's state does not fit the model (why).
-    Restore(String),
-}
-
-/// [`quasi_static_phase`] continued from a checkpoint's committed state
-/// (`resume`: the load steps after its step are solved).
-pub fn quasi_static_phase_from(
+/// The Newton solver of a problem's quasi-static phase, set up at λ = 0
+/// with the problem's `[quasi_static]` parameters (a restart then puts a
+/// checkpoint's committed state into it).
+pub fn quasi_static_solver(
     q: &crate::problem::schema::QuasiStatic,
     model: Model,
-    resume: Option<crate::solver::newton::NewtonState>,
-    on_step: impl FnMut(&crate::solver::newton::Newton<Model>),
-) -> Result<Preloaded, PhaseError> {
+) -> Result<crate::solver::newton::Newton<Model>, crate::solver::newton::NewtonError> {
     use crate::solver::newton::{external_force, Newton, NewtonParams};
     let params = NewtonParams {
         load_steps: q.load_steps,
@@ -1881,18 +1869,20 @@ pub fn quasi_static_phase_from(
         ..NewtonParams::default()
     };
     let f_ext = external_force(&model);
-    let mut newton = Newton::new(model, f_ext, params).map_err(PhaseError::Newton)?;
-    let first = match resume {
-        Some(st) => {
-            let first = st.step + 1;
-            newton.restore(st).map_err(PhaseError::Restore)?;
-            first
-        }
-        None => 1,
-    };
+    Newton::new(model, f_ext, params)
+}
+
+/// Solves the nominal load steps `first..=load_steps` (1 from the start;
+/// the step after a checkpoint's on a restart), calling `on_step` after
+/// each, and hands back what the explicit phase starts from.
+pub fn complete_quasi_static(
+    mut newton: crate::solver::newton::Newton<Model>,
+    first: usize,
+    on_step: impl FnMut(&crate::solver::newton::Newton<Model>),
+) -> Result<Preloaded, crate::solver::newton::NewtonError> {
     let result = newton.solve_from(first, on_step);
     let stats = newton.stats.clone();
-    result.map_err(PhaseError::Newton)?;
+    result?;
     let u = newton.u.clone();
     let history = newton.history().to_vec();
     Ok(Preloaded {
@@ -1933,11 +1923,19 @@ fn preload(
 ) -> Result<(Preloaded, serde_json::Value), RunError> {
     let zero = vec![[0.0; 2]; model.n()];
     let mut write_error = None;
-    let (resume, resume_path) = match resume {
-        Some((st, path)) => (Some(st), Some(path)),
-        None => (None, None),
+    let newton_failed = |e| RunError::Newton(e, out.to_path_buf());
+    let mut newton = quasi_static_solver(q, model).map_err(newton_failed)?;
+    let first = match resume {
+        Some((st, path)) => {
+            let first = st.step + 1;
+            newton.restore(st).map_err(|reason| {
+                RunError::Checkpoint(crate::checkpoint::CheckpointError::Invalid { path, reason })
+            })?;
+            first
+        }
+        None => 1,
     };
-    let result = quasi_static_phase_from(q, model, resume, |n| {
+    let result = complete_quasi_static(newton, first, |n| {
         if write_error.is_some() {
             return;
         }
@@ -1991,17 +1989,7 @@ fn preload(
     if let Some(e) = write_error {
         return Err(e);
     }
-    let pre = result.map_err(|e| match e {
-        PhaseError::Newton(e) => RunError::Newton(e, out.to_path_buf()),
-        PhaseError::Restore(reason) => {
-            RunError::Checkpoint(crate::checkpoint::CheckpointError::Invalid {
-                path: resume_path
-                    .clone()
-                    .unwrap_or_else(|| crate::checkpoint::dir(out)),
-                reason,
-            })
-        }
-    })?;
+    let pre = result.map_err(newton_failed)?;
     let stats = &pre.stats;
     output::atomic_write(&out.join("newton.csv"), stats.to_csv().as_bytes())?;
     // The result of the phase, for regression and studies: the largest

@@ -114,12 +114,47 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 fn assert_same(a: &Path, b: &Path) {
+    assert_same_in(a, b, "");
+}
+
+/// [`assert_same`], with `ctx` (e.g. the kill seed) in every message.
+fn assert_same_in(a: &Path, b: &Path, ctx: &str) {
     let (oa, ob) = (outputs(a), outputs(b));
     let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&oa), names(&ob));
+    assert_eq!(names(&oa), names(&ob), "{ctx}");
     for ((n, x), (_, y)) in oa.iter().zip(&ob) {
-        assert!(x == y, "{n} differs");
+        assert!(x == y, "{ctx}: {n} differs");
     }
+}
+
+/// `cpm run FILE (--out OUT | --restart OUT) -q ARGS`.
+fn run_into(file: &Path, out: &Path, restart: bool, args: &[&str]) -> Command {
+    let mut c = cpm();
+    c.args(["run", file.to_str().unwrap()])
+        .args(if restart {
+            ["--restart", out.to_str().unwrap()]
+        } else {
+            ["--out", out.to_str().unwrap()]
+        })
+        .arg("-q")
+        .args(args)
+        .stderr(Stdio::piped());
+    c
+}
+
+/// The step of the newest explicit-phase checkpoint of `out` (0: none, or
+/// a quasi-static one).
+fn newest_explicit_step(out: &Path) -> usize {
+    cpm::checkpoint::list(out)
+        .last()
+        .and_then(|p| {
+            p.file_stem()?
+                .to_str()?
+                .strip_prefix("ckpt_")?
+                .parse::<usize>()
+                .ok()
+        })
+        .unwrap_or(0)
 }
 
 /// Runs `file` uninterrupted into DIR/a, and again into DIR/b killed with
@@ -194,41 +229,19 @@ fn three_kills_match(dir: &Path, file: &Path, args: &[&str], last: usize) {
     let steps = kill_steps(seed, 1, last);
     let ctx = format!("kill steps {steps:?} (CPM_KILL_SEED={seed})");
     let (a, b) = (dir.join("a"), dir.join("b"));
-    let run = |out: &Path, restart: bool| {
-        let mut c = cpm();
-        c.args(["run", file.to_str().unwrap()])
-            .args(if restart {
-                ["--restart", out.to_str().unwrap()]
-            } else {
-                ["--out", out.to_str().unwrap()]
-            })
-            .arg("-q")
-            .args(args)
-            .stderr(Stdio::piped());
-        c
-    };
-    let o = run(&a, false).output().unwrap();
+    let o = run_into(file, &a, false, args).output().unwrap();
     assert!(
         o.status.success(),
         "{ctx}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let newest = |out: &Path| {
-        cpm::checkpoint::list(out)
-            .last()
-            .and_then(|p| {
-                p.file_stem()?
-                    .to_str()?
-                    .strip_prefix("ckpt_")?
-                    .parse::<usize>()
-                    .ok()
-            })
-            .unwrap_or(0)
-    };
     for (i, &k) in steps.iter().enumerate() {
-        let mut child = run(&b, i > 0).stderr(Stdio::null()).spawn().unwrap();
+        let mut child = run_into(file, &b, i > 0, args)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
         assert!(
-            wait_until(&mut child, || newest(&b) >= k),
+            wait_until(&mut child, || newest_explicit_step(&b) >= k),
             "{ctx}: the run ended before a checkpoint of step {k}"
         );
         child.kill().unwrap(); // SIGKILL
@@ -238,18 +251,13 @@ fn three_kills_match(dir: &Path, file: &Path, args: &[&str], last: usize) {
             "{ctx}: the killed run must not look complete"
         );
     }
-    let o = run(&b, true).output().unwrap();
+    let o = run_into(file, &b, true, args).output().unwrap();
     assert!(
         o.status.success(),
         "{ctx}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let (oa, ob) = (outputs(&a), outputs(&b));
-    let names = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&oa), names(&ob), "{ctx}");
-    for ((n, x), (_, y)) in oa.iter().zip(&ob) {
-        assert!(x == y, "{ctx}: {n} differs");
-    }
+    assert_same_in(&a, &b, &ctx);
 }
 
 /// Conduction (ARKODE): a checkpoint closes the coupling interval and
@@ -292,16 +300,8 @@ fn preload_then_impact_restarts_bit_identically_killed_in_both_phases() {
     ];
     let (a, b) = (dir.join("a"), dir.join("b"));
     let run = |out: &Path, restart: bool| {
-        let mut c = cpm();
-        c.args(["run", file.to_str().unwrap()])
-            .args(if restart {
-                ["--restart", out.to_str().unwrap()]
-            } else {
-                ["--out", out.to_str().unwrap()]
-            })
-            .arg("-q")
-            .args(args)
-            .stderr(Stdio::null());
+        let mut c = run_into(&file, out, restart, &args);
+        c.stderr(Stdio::null());
         c
     };
     assert!(run(&a, false).status().unwrap().success(), "{ctx}");
@@ -325,25 +325,15 @@ fn preload_then_impact_restarts_bit_identically_killed_in_both_phases() {
     // In the explicit phase.
     let mut child = run(&b, true).spawn().unwrap();
     assert!(
-        wait_until(&mut child, || names(&b).last().is_some_and(|n| {
-            n.trim_start_matches("ckpt_")
-                .trim_end_matches(".bin")
-                .parse::<usize>()
-                .is_ok_and(|s| s >= explicit_step)
-        })),
+        wait_until(&mut child, || newest_explicit_step(&b) >= explicit_step),
         "{ctx}"
     );
     child.kill().unwrap();
     let _ = child.wait();
     assert!(!b.join("summary.json").exists(), "{ctx}");
     assert!(run(&b, true).status().unwrap().success(), "{ctx}");
-    let (oa, ob) = (outputs(&a), outputs(&b));
-    let list = |o: &[(String, Vec<u8>)]| o.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
-    assert_eq!(list(&oa), list(&ob), "{ctx}");
-    assert!(oa.iter().any(|x| x.0 == "newton.csv"), "{ctx}");
-    for ((n, x), (_, y)) in oa.iter().zip(&ob) {
-        assert!(x == y, "{ctx}: {n} differs");
-    }
+    assert!(a.join("newton.csv").is_file(), "{ctx}");
+    assert_same_in(&a, &b, &ctx);
     let _ = std::fs::remove_dir_all(&dir);
 }
 
