@@ -594,6 +594,7 @@ fn growth_settings(p: &Problem, h: f64) -> crate::fracture::GrowthSettings {
         threshold: f.stability_threshold,
         tensile_strength: f.tensile_strength,
         averaging_radius: f.averaging_radius.unwrap_or(2.0 * h),
+        band_strain: f.band_strain,
         radius: f.front_radius * h,
         max_kink: f.max_kink.to_radians(),
         law: match (f.cohesion, f.cohesive_strength, f.fracture_energy) {

@@ -3,8 +3,10 @@
 //! (src/physics/impactor.rs).
 //!
 //! The scenes run coarse (1–2 mm) and short (40–45 µs: the crack initiates
-//! at about 25 µs) so the file runs in a few seconds in release mode; the
-//! full runs and the spacing study are in docs/validation.md.
+//! at about 25 µs) so the file runs in a few seconds in release mode,
+//! except the high-speed band (1 mm, the whole 90 µs, about 6 s: its
+//! arrest is the point); the full runs and the spacing study are in
+//! docs/validation.md.
 
 use cpm::problem::schema::{Impactor, Problem};
 use cpm::time::Explicit;
@@ -236,22 +238,26 @@ fn belytschko_1994_rebuilt_rows_keep_linear_consistency() {
 
 /// Kalthoff & Winkler 1987 at high impact speed (the seed paper, Wang
 /// 2015): the notch tip fails by a shear band, a mode-II failure along the
-/// notch axis. problems/kalthoff_winkler_high.toml (50 m/s, provisional
-/// C300 Johnson–Cook, adiabatic heating, cohesive growth by loss of
-/// stability alone) at 2 mm, 40 µs: the band starts at the notch tip after
-/// the waves load it (> 5 µs), every band particle is mode II (45° cut-off
-/// of the acoustic tensor), its direction at 10 mm is within the issue's
-/// 15° of the notch axis, and the energy balance with heating and cohesion
-/// holds within 2%.
+/// notch axis, that arrests inside the plate. problems/kalthoff_winkler_high.toml
+/// (50 m/s, provisional C300 Johnson–Cook, adiabatic heating, cohesive
+/// growth by loss of stability where ε̄ᵖ ≥ `band_strain`) at 1 mm, the whole
+/// 90 µs: the band starts at the notch tip after the waves load it
+/// (> 5 µs), every band particle is mode II (45° cut-off of the acoustic
+/// tensor), its direction at 10 mm is within the 15° of the notch
+/// axis, it arrests (no growth in the last 10 µs; the tip at least 10 mm
+/// from the far edge), its speed stays below the shear wave speed
+/// c_s = √(μ/ρ) at every growth event, and the energy balance with heating
+/// and cohesion holds within 2%. The check can fail: with loss of
+/// stability alone (`band_strain` absent) the band crosses the plate at up
+/// to 3 230 m/s (docs/validation.md).
 #[test]
-fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis() {
+fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis_arrests() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/problems/kalthoff_winkler_high.toml"
     );
-    let mut p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
-    p.particles.spacing = 2.0e-3;
-    p.time.end = 40.0e-6;
+    let p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(p.particles.spacing, 1.0e-3);
     let (s, worst) = run_with_balance(&p);
     let (c, angle) = the_crack(&s);
     // The balance with plastic heating (adiabatic: the plastic work is in
@@ -267,4 +273,22 @@ fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis() {
     assert!(c.initiated > 5.0e-6);
     assert_eq!(c.modes[0], 0, "mode I particles in the band");
     assert_eq!(c.mode, cpm::fracture::Mode::II);
+    let last = c.history.last().expect("a grown band has events").0;
+    assert!(
+        last < s.state.time - 10.0e-6,
+        "the band still grew at {:.1} us of {:.1}",
+        last * 1e6,
+        s.state.time * 1e6
+    );
+    assert!(c.tip[0] < 0.09, "tip at x = {:.1} mm", c.tip[0] * 1e3);
+    let (_, mu) = s.model.material.lame();
+    let cs = (mu / s.model.material.density()).sqrt();
+    for h in &c.history {
+        let v = c.speed(h.0, p.fracture.speed_window);
+        assert!(
+            v.is_nan() || v < cs,
+            "band speed {v:.0} m/s at {:.1} us, above c_s = {cs:.0} m/s",
+            h.0 * 1e6
+        );
+    }
 }

@@ -81,6 +81,10 @@ pub struct GrowthSettings {
     pub tensile_strength: Option<f64>,
     /// Radius R of the non-local stress average [m].
     pub averaging_radius: f64,
+    /// Critical equivalent plastic strain ε_c of a shear band: loss of
+    /// stability advances a mode-II crack only at points with ε̄ᵖ ≥ ε_c
+    /// (None: loss of stability alone).
+    pub band_strain: Option<f64>,
     /// Front radius [m].
     pub radius: f64,
     /// Largest turn between successive segments [rad].
@@ -165,7 +169,8 @@ impl Crack {
     }
 
     /// Tip speed at t: the least-squares slope of the crack length over the
-    /// growth events in the window [t − τ, t],
+    /// growth events in the window [t − τ, t] and the last event before it
+    /// (the length the window opened with),
     /// v = Σ (t_k − t̄)(L_k − L̄) / Σ (t_k − t̄)²,
     /// with fewer than three events in the window the mean rate
     /// (L(t) − L(t − τ))/τ of the length history (a step function).
@@ -175,6 +180,12 @@ impl Crack {
     /// the window's ends fall; the regression over the window's events is
     /// exact for a steady crack (tested). Two events alone would give the
     /// rate of one jump, h over the time between them, hence the fallback.
+    /// The event before the window keeps a pause in the fit: a tip that
+    /// stood still for longer than τ and then advances several particles
+    /// in a few steps (a shear band walking through material that lost
+    /// stability at once) would otherwise be credited with the slope of
+    /// that burst alone, which is not bounded by any wave speed (on the
+    /// 0.7 mm Kalthoff band, 5 194 against 308 m/s with the pause; tested).
     ///
     /// NaN until a whole window has passed since initiation
     /// (t < t_init + τ): the first cracked particle puts a length of about
@@ -186,12 +197,14 @@ impl Crack {
             return f64::NAN;
         }
         let start = t - window;
-        let pts = || {
-            self.history
-                .iter()
-                .skip_while(move |h| h.0 < start)
-                .take_while(move |h| h.0 <= t)
-        };
+        // The events in the window and the last one before it.
+        let first = self
+            .history
+            .iter()
+            .position(|h| h.0 >= start)
+            .unwrap_or(self.history.len())
+            .saturating_sub(1);
+        let pts = || self.history[first..].iter().take_while(move |h| h.0 <= t);
         let n = pts().count() as f64;
         if n < 3.0 {
             return (self.length_at(t) - self.length_at(start)) / window;
@@ -467,5 +480,47 @@ mod tests {
         assert!((c.speed(t_end, window) - v).abs() < 1e-9 * v);
         assert!((c.max_speed - v).abs() < 1e-9 * v, "{}", c.max_speed);
         assert!(c.speed(1e-5 + 0.5 * window, window).is_nan());
+    }
+
+    /// A tip that stands still for 5.7 µs (longer than the 4 µs window)
+    /// and then advances three particles within 0.38 µs (the 0.7 mm
+    /// Kalthoff band at 37–43 µs): the speed is the least-squares slope
+    /// through the burst and the event before the pause, computed here by
+    /// hand (308 m/s to the 1e-9 rounding of sums of four terms), not the
+    /// burst's own 5 800 m/s.
+    #[test]
+    fn speed_after_a_pause_counts_the_pause() {
+        let window = 4e-6;
+        let mut c = Crack {
+            site: 0,
+            origin: [0.0, 0.0],
+            axis: [1.0, 0.0],
+            particles: Vec::new(),
+            tip: [0.0, 0.0],
+            direction: [1.0, 0.0],
+            length: 0.0,
+            initiated: 0.0,
+            mode: Mode::II,
+            modes: [0, 0],
+            history: vec![
+                (30.00e-6, 7.95e-3, [0.0; 2]),
+                (36.99e-6, 8.94e-3, [0.0; 2]),
+                (42.68e-6, 9.61e-3, [0.0; 2]),
+                (42.68e-6, 10.47e-3, [0.0; 2]),
+                (43.06e-6, 11.83e-3, [0.0; 2]),
+            ],
+            max_speed: 0.0,
+        };
+        let pts = &c.history[1..];
+        let n = pts.len() as f64;
+        let tm = pts.iter().map(|p| p.0).sum::<f64>() / n;
+        let lm = pts.iter().map(|p| p.1).sum::<f64>() / n;
+        let sxy: f64 = pts.iter().map(|p| (p.0 - tm) * (p.1 - lm)).sum();
+        let sxx: f64 = pts.iter().map(|p| (p.0 - tm).powi(2)).sum();
+        let v = c.speed(43.06e-6, window);
+        assert!((v - sxy / sxx).abs() < 1e-9 * v, "{v}");
+        assert!((v - 308.0).abs() < 1.0, "{v}");
+        c.history.truncate(1);
+        assert!(c.speed(43.06e-6, window) == 0.0);
     }
 }

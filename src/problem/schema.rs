@@ -113,6 +113,11 @@ pub struct Fracture {
     /// criterion [m] (absent: two spacings, so it shrinks with the spacing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub averaging_radius: Option<f64>,
+    /// Equivalent plastic strain a point must have reached for its loss of
+    /// stability to advance a mode-II crack (a shear band) there (absent:
+    /// loss of stability alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band_strain: Option<f64>,
     /// Radius of the crack front, in particle spacings: the uncracked
     /// particles within it of a tip (or a notch tip) are the candidates.
     #[serde(default = "front_radius")]
@@ -175,6 +180,7 @@ impl Default for Fracture {
             stability_threshold: 0.0,
             tensile_strength: None,
             averaging_radius: None,
+            band_strain: None,
             front_radius: front_radius(),
             max_kink: max_kink(),
             cohesion: false,

@@ -786,6 +786,9 @@ pub(super) fn check_fracture(
     if let Some(t) = f.tensile_strength {
         positive(out, "fracture.tensile_strength", t);
     }
+    if let Some(e) = f.band_strain {
+        positive(out, "fracture.band_strain", e);
+    }
     if !(f.front_radius.is_finite() && (0.5..=5.0).contains(&f.front_radius)) {
         push(
             out,

@@ -148,15 +148,43 @@ impl Growth<'_> {
         Some((s1 / sc, n, Mode::I))
     }
 
-    /// One growth check: every front may crack one particle.
+    /// One growth check. Every front first may crack one particle by any
+    /// criterion ([`Self::advance`]); then each front keeps walking, one
+    /// particle per pass on the same (frozen) state, while its next
+    /// candidate has lost stability: the tip of a stability-driven crack
+    /// (a shear band) is the far end of the connected run of particles that
+    /// meet the criterion, wherever the last check left it. Its speed is
+    /// therefore set by how fast the material ahead loses stability, not by
+    /// the check frequency (one particle per check caps it at
+    /// h/(`growth_every`·Δt), ≈ 5 500 m/s on the 1 mm Kalthoff plate). The
+    /// principal-stress criterion advances one particle per check: the
+    /// stress ahead of a tip is relieved only when the opening the new
+    /// segment allows reaches it, which the next step computes; walking on
+    /// the frozen stress field would run the crack through the whole
+    /// over-stressed zone at once.
     pub(super) fn grow_cracks(&mut self) -> Result<(), NumericalFailure> {
+        let mut walk = false;
+        // Each pass cracks at least one particle or ends the walk; a
+        // particle cracks once, so the particle count bounds the passes.
+        for _ in 0..=self.model.particles.len() {
+            if self.advance(walk)? == 0 {
+                break;
+            }
+            walk = true;
+        }
+        Ok(())
+    }
+
+    /// One pass: every front may crack one particle; with `walk`, only by
+    /// loss of stability. Returns the number of particles cracked.
+    fn advance(&mut self, walk: bool) -> Result<usize, NumericalFailure> {
         let Some(gs) = self.model.growth.clone() else {
-            return Ok(());
+            return Ok(0);
         };
         let m = &self.model;
         let h = m.spacing;
         let Some(set) = m.cracks.as_ref() else {
-            return Ok(());
+            return Ok(0);
         };
         let mut fronts = Vec::new();
         for (c, crack) in self.state.grown.iter().enumerate() {
@@ -228,12 +256,20 @@ impl Growth<'_> {
                         continue;
                     }
                     if let Some(hit) = self.stability_loss(g, front_dir)? {
+                        if hit.2 == Mode::II && !self.band_formed(g) {
+                            continue;
+                        }
                         if found.is_none_or(|f: (f64, [f64; 2], Mode)| hit.0 > f.0) {
                             found = Some(hit);
                         }
                     }
                 }
-                if let Some((score, normal, mode)) = found.or_else(|| self.tensile(i)) {
+                let hit = if walk {
+                    found
+                } else {
+                    found.or_else(|| self.tensile(i))
+                };
+                if let Some((score, normal, mode)) = hit {
                     if best.as_ref().is_none_or(|b| score > b.score) {
                         best = Some(Candidate {
                             particle: i,
@@ -248,6 +284,7 @@ impl Growth<'_> {
                 chosen.push((k, b));
             }
         }
+        let cracked = chosen.len();
         for (k, c) in chosen {
             let front = &fronts[k];
             let x = self.model.particles[c.particle];
@@ -356,7 +393,32 @@ impl Growth<'_> {
             crack.modes[if c.mode == Mode::I { 0 } else { 1 }] += 1;
             crack.grow(c.particle, x, t, h, self.state.time, gs.speed_window);
         }
-        Ok(())
+        Ok(cracked)
+    }
+
+    /// Whether integration point g carries a formed shear band: its
+    /// equivalent plastic strain ε̄ᵖ (the step's, `hist_new`) has reached
+    /// `fracture.band_strain` ε_c (always, when the scene sets none). Loss
+    /// of stability alone marks the onset of localisation, which the
+    /// thermally softening Johnson–Cook plate reaches at ε̄ᵖ ≈ 0.01 over the
+    /// whole plastic zone ahead of the notch; the band itself is where the
+    /// localised flow has accumulated (the critical-strain band criterion
+    /// of the shear-band literature, docs/fracture.md).
+    fn band_formed(&self, g: usize) -> bool {
+        let m = &self.model;
+        let Some(ec) = m.growth.as_ref().and_then(|gs| gs.band_strain) else {
+            return true;
+        };
+        let hl = m.material.history_len();
+        let hist = if self.state.hist_new.len() == hl * m.rule.len() {
+            &self.state.hist_new
+        } else {
+            &self.state.hist_old
+        };
+        hl > 0
+            && m.material
+                .equivalent_plastic_strain(&hist[g * hl..(g + 1) * hl])
+                .is_some_and(|e| e >= ec)
     }
 }
 
