@@ -1216,12 +1216,15 @@ fn fracture_line(
             "fracture: cracking particles, growth checked every {} steps at {} notch tips by {}; {}; {} pre-cracked particles",
             g.every,
             g.sites.len(),
-            match g.tensile_strength {
-                Some(sc) => format!(
-                    "loss of stability or non-local σ₁ ≥ {sc:.3e} Pa (radius {:.3e} m)",
+            match (g.tensile_strength, g.band_strain) {
+                (Some(sc), _) => format!(
+                    "loss of stability{} or non-local σ₁ ≥ {sc:.3e} Pa (radius {:.3e} m)",
+                    g.band_strain
+                        .map_or(String::new(), |e| format!(" (mode II where ε̄ᵖ ≥ {e})")),
                     g.averaging_radius
                 ),
-                None => "loss of stability".to_string(),
+                (None, Some(e)) => format!("loss of stability (mode II where ε̄ᵖ ≥ {e})"),
+                (None, None) => "loss of stability".to_string(),
             },
             match &g.law {
                 Some(l) => format!("cohesive t_max {:.3e} Pa, G {:.3e} J/m²", l.strength, l.energy()),

@@ -13,14 +13,18 @@
 //! 2. **Where a crack grows.** Only from its tip: the candidates are the
 //!    uncracked particles within `front_radius` spacings of the tip point
 //!    and ahead of the last cracked particle (projection on the tip
-//!    direction > h/4). At most one particle per crack per check.
+//!    direction > h/4). One particle per crack per check by the stress
+//!    criterion; by loss of stability the tip walks on through every
+//!    connected candidate that meets it (`time::cracking`, docs/fracture.md
+//!    "Shear-band advance").
 //! 3. **When a candidate cracks.** When it meets the criterion at one of its
 //!    integration points within 0.75 h: loss of material stability,
 //!    det Q(N)/(μ(λ+2μ)) ≤ `stability_threshold` on the rate-free
 //!    algorithmic tangent (mode by the 45° cut-off); or, where the scene
 //!    sets `tensile_strength`, a non-local maximum principal Cauchy stress
 //!    σ̄₁ ≥ σ_c over `averaging_radius` (mode I, normal along the principal
-//!    direction). Among candidates,
+//!    direction); with `band_strain` ε_c, a mode-II loss of stability
+//!    counts only where ε̄ᵖ ≥ ε_c. Among candidates,
 //!    stability-critical ones come first (the most unstable), then the
 //!    highest σ₁/σ_c.
 //! 4. **Orientation continuity.** The new segment's direction is the one
