@@ -448,6 +448,25 @@ mod tests {
         let t = segment_direction(n, [1.0, 0.0], k, false);
         assert!((t[1].atan2(t[0]).to_degrees() + 80.0).abs() < 1e-9);
     }
+    /// A crack from the origin along +x, initiated at `initiated`, with
+    /// the given growth history (time, length, tip) and no particles.
+    fn crack_at_origin(initiated: f64, mode: Mode, history: Vec<(f64, f64, [f64; 2])>) -> Crack {
+        Crack {
+            site: 0,
+            origin: [0.0, 0.0],
+            axis: [1.0, 0.0],
+            particles: Vec::new(),
+            tip: [0.0, 0.0],
+            direction: [1.0, 0.0],
+            length: 0.0,
+            initiated,
+            mode,
+            modes: [0, 0],
+            history,
+            max_speed: 0.0,
+        }
+    }
+
     /// A crack growing at a constant 1500 m/s across a scattered row of
     /// particles (zig-zag ±0.3 h about the path): the projected length
     /// counts the advance along the path only, so it equals the exact
@@ -458,20 +477,7 @@ mod tests {
     #[test]
     fn projected_length_and_regression_speed_of_a_steady_crack() {
         let (h, v, window) = (1e-3, 1500.0, 4e-6);
-        let mut c = Crack {
-            site: 0,
-            origin: [0.0, 0.0],
-            axis: [1.0, 0.0],
-            particles: Vec::new(),
-            tip: [0.0, 0.0],
-            direction: [1.0, 0.0],
-            length: 0.0,
-            initiated: 1e-5,
-            mode: Mode::I,
-            modes: [0, 0],
-            history: Vec::new(),
-            max_speed: 0.0,
-        };
+        let mut c = crack_at_origin(1e-5, Mode::I, Vec::new());
         let dt = h / v;
         for k in 1..=40 {
             let x = [k as f64 * h, if k % 2 == 0 { 0.3 * h } else { -0.3 * h }];
@@ -495,26 +501,17 @@ mod tests {
     #[test]
     fn speed_after_a_pause_counts_the_pause() {
         let window = 4e-6;
-        let mut c = Crack {
-            site: 0,
-            origin: [0.0, 0.0],
-            axis: [1.0, 0.0],
-            particles: Vec::new(),
-            tip: [0.0, 0.0],
-            direction: [1.0, 0.0],
-            length: 0.0,
-            initiated: 0.0,
-            mode: Mode::II,
-            modes: [0, 0],
-            history: vec![
+        let mut c = crack_at_origin(
+            0.0,
+            Mode::II,
+            vec![
                 (30.00e-6, 7.95e-3, [0.0; 2]),
                 (36.99e-6, 8.94e-3, [0.0; 2]),
                 (42.68e-6, 9.61e-3, [0.0; 2]),
                 (42.68e-6, 10.47e-3, [0.0; 2]),
                 (43.06e-6, 11.83e-3, [0.0; 2]),
             ],
-            max_speed: 0.0,
-        };
+        );
         let pts = &c.history[1..];
         let n = pts.len() as f64;
         let tm = pts.iter().map(|p| p.0).sum::<f64>() / n;
