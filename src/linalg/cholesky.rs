@@ -172,16 +172,45 @@ pub fn csc_from_triplets(
 pub struct DenseCholesky {
     n: usize,
     l: Vec<f64>,
+    /// The envelope: `first[i]` is the first column of row i of L that
+    /// may be nonzero (that of A; Cholesky fills nothing left of it).
+    first: Vec<usize>,
+    /// Rows k > i with `first[k] ≤ i`, ascending, for each column i (the
+    /// envelope by columns: the back substitution's terms l_ki).
+    col_ptr: Vec<usize>,
+    col_rows: Vec<u32>,
 }
 
 impl DenseCholesky {
-    /// Factors the row-major n×n SPD matrix `a`.
+    /// Factors the row-major n×n SPD matrix `a` (its lower triangle is
+    /// read).
+    ///
+    /// *Envelope (profile) Cholesky.* Row i of L is zero left of the
+    /// first nonzero column of row i of A (no fill outside the envelope),
+    /// so the dot products l_ij = (a_ij − Σ_k l_ik l_jk)/l_jj start at
+    /// k = max(first_i, first_j), and rows whose envelope starts after j
+    /// are skipped. The terms left out are exact zeros and the kept ones
+    /// are summed in the same order as the full dense loop, so the factor
+    /// is the dense factor bit for bit (up to the sign of zero entries).
+    /// Collocated constraint systems with a lumped mass are banded (rows
+    /// couple only particles within two supports), so the cost falls from
+    /// n³/3 to about n b² for a band of width b; a full matrix (consistent
+    /// mass) costs what the dense loop did. The rows below each pivot are
+    /// factored in parallel; each entry's arithmetic is the same on any
+    /// number of threads.
     pub fn new(n: usize, a: &[f64], what: &str) -> Result<Self, FactorError> {
+        use rayon::prelude::*;
+        let first: Vec<usize> = (0..n)
+            .map(|i| (0..i).find(|&k| a[i * n + k] != 0.0).unwrap_or(i))
+            .collect();
         let mut l = a.to_vec();
         for j in 0..n {
-            let mut d = l[j * n + j];
-            for k in 0..j {
-                d -= l[j * n + k] * l[j * n + k];
+            let fj = first[j];
+            let (done, rest) = l.split_at_mut((j + 1) * n);
+            let row_j = &mut done[j * n..];
+            let mut d = row_j[j];
+            for k in fj..j {
+                d -= row_j[k] * row_j[k];
             }
             if d.is_nan() || d <= 0.0 {
                 return Err(FactorError::NotPositiveDefinite {
@@ -189,30 +218,63 @@ impl DenseCholesky {
                 });
             }
             let d = d.sqrt();
-            l[j * n + j] = d;
-            for i in j + 1..n {
-                let mut s = l[i * n + j];
-                for k in 0..j {
-                    s -= l[i * n + k] * l[j * n + k];
-                }
-                l[i * n + j] = s / d;
+            row_j[j] = d;
+            let row_j = &done[j * n..j * n + j];
+            rest.par_chunks_mut(n)
+                .zip(first[j + 1..].par_iter())
+                .with_min_len(64)
+                .for_each(|(row_i, &fi)| {
+                    if fi > j {
+                        return;
+                    }
+                    let mut s = row_i[j];
+                    for k in fi.max(fj)..j {
+                        s -= row_i[k] * row_j[k];
+                    }
+                    row_i[j] = s / d;
+                });
+        }
+        let mut col_ptr = vec![0usize; n + 1];
+        for (k, &fk) in first.iter().enumerate() {
+            for c in &mut col_ptr[fk + 1..k + 1] {
+                *c += 1;
             }
         }
-        Ok(DenseCholesky { n, l })
+        for i in 0..n {
+            col_ptr[i + 1] += col_ptr[i];
+        }
+        let mut fill = col_ptr.clone();
+        let mut col_rows = vec![0u32; col_ptr[n]];
+        for (k, &fk) in first.iter().enumerate() {
+            for i in fk..k {
+                col_rows[fill[i]] = k as u32;
+                fill[i] += 1;
+            }
+        }
+        Ok(DenseCholesky {
+            n,
+            l,
+            first,
+            col_ptr,
+            col_rows,
+        })
     }
 
-    /// Solves A x = b in place.
+    /// Solves A x = b in place (within the envelope; the same arithmetic
+    /// as the full dense substitutions).
     pub fn solve_in_place(&self, b: &mut [f64]) {
         let n = self.n;
         for i in 0..n {
-            let row = &self.l[i * n..i * n + i];
-            let s = b[i] - row.iter().zip(&b[..i]).map(|(l, x)| l * x).sum::<f64>();
+            let f = self.first[i];
+            let row = &self.l[i * n + f..i * n + i];
+            let s = b[i] - row.iter().zip(&b[f..i]).map(|(l, x)| l * x).sum::<f64>();
             b[i] = s / self.l[i * n + i];
         }
         for i in (0..n).rev() {
             let mut s = b[i];
-            for (k, bk) in b.iter().enumerate().skip(i + 1) {
-                s -= self.l[k * n + i] * bk;
+            for &k in &self.col_rows[self.col_ptr[i]..self.col_ptr[i + 1]] {
+                let k = k as usize;
+                s -= self.l[k * n + i] * b[k];
             }
             b[i] = s / self.l[i * n + i];
         }

@@ -23,7 +23,7 @@
 //! the collocation form of the transformation method, restricted to the
 //! boundary particles (Chen & Wang 2000, mixed transformation).
 //!
-//! B M⁻¹ Bᵀ is factored once (dense Cholesky; the number of constrained
+//! B M⁻¹ Bᵀ is factored once (dense storage, envelope Cholesky; the number of constrained
 //! particles is small, ~4√N). With a consistent mass, M⁻¹Bᵀ is formed column by
 //! column at set-up and the correction costs one extra mass solve per step.
 
@@ -151,39 +151,10 @@ impl Constraints {
             touched,
         };
         if nc > 0 {
-            // S = B M⁻¹ Bᵀ, column j = B M⁻¹ (row j of B)ᵀ. M = M_s ⊗ I₂, so
-            // M⁻¹ acts on the x and y parts of Bᵀ separately: blocks of 64
-            // rows give 128 scalar right-hand sides per blocked solve.
-            let mut s = vec![0.0; nc * nc];
-            let block = 64;
-            let mut col = vec![[0.0; 2]; n];
-            for j0 in (0..nc).step_by(block) {
-                let j1 = (j0 + block).min(nc);
-                let m = j1 - j0;
-                let mut rhs = vec![0.0; 2 * m * n];
-                for j in j0..j1 {
-                    let a = c.rows[j].dir;
-                    for &(i, nv) in &c.entries[j] {
-                        rhs[(2 * (j - j0)) * n + i as usize] += nv * a[0];
-                        rhs[(2 * (j - j0) + 1) * n + i as usize] += nv * a[1];
-                    }
-                }
-                mass.solve_many(&mut rhs, 2 * m).map_err(|e| match e {
-                    FactorError::Structure { detail, .. } => FactorError::Structure {
-                        what: "constraint (B M⁻¹ Bᵀ)".into(),
-                        detail,
-                    },
-                    other => other,
-                })?;
-                for j in j0..j1 {
-                    for (i, x) in col.iter_mut().enumerate() {
-                        *x = [rhs[(2 * (j - j0)) * n + i], rhs[(2 * (j - j0) + 1) * n + i]];
-                    }
-                    for i in 0..nc {
-                        s[i * nc + j] = c.apply_row(i, &col);
-                    }
-                }
-            }
+            let mut s = match mass {
+                Mass::Lumped { m } => c.schur_lumped(m),
+                Mass::Consistent { .. } => c.schur_consistent(mass)?,
+            };
             // Symmetrise round-off.
             for i in 0..nc {
                 for j in 0..i {
@@ -195,6 +166,104 @@ impl Constraints {
             c.schur = Some(DenseCholesky::new(nc, &s, "constraint (B M⁻¹ Bᵀ)")?);
         }
         Ok((c, dropped))
+    }
+
+    /// S = B M⁻¹ Bᵀ (row-major nc × nc) with a lumped mass, from the
+    /// particles the rows share: S_ij = Σ_I B_iI B_jI / m_I over the
+    /// particles I of row i, in row i's order. Rows i and j that share no
+    /// particle give an exact zero, so S is formed in O(nc · b) for b rows
+    /// per particle instead of one pass over all N particles per row
+    /// (which made the set-up O(N^1.5): 42 s of 52 at 1M particles). Each
+    /// term is computed as the column-by-column form computed it
+    /// (n_iI (a_i · (n_jI a_j)/m_I)) and in the same order, so S is the
+    /// same to the bit. Rows are formed in parallel, each by one thread.
+    fn schur_lumped(&self, m: &[f64]) -> Vec<f64> {
+        use rayon::prelude::*;
+        let nc = self.rows.len();
+        // For each touched particle (position in `touched`), the rows that
+        // contain it with its value N_I(X_J), rows ascending.
+        let slot = |i: u32| self.touched.binary_search(&i).expect("a touched particle");
+        let mut ptr = vec![0usize; self.touched.len() + 1];
+        for e in &self.entries {
+            for &(i, _) in e {
+                ptr[slot(i) + 1] += 1;
+            }
+        }
+        for t in 0..self.touched.len() {
+            ptr[t + 1] += ptr[t];
+        }
+        let mut fill = ptr.clone();
+        let mut by_particle = vec![(0u32, 0.0f64); ptr[self.touched.len()]];
+        for (r, e) in self.entries.iter().enumerate() {
+            for &(i, nv) in e {
+                let t = slot(i);
+                by_particle[fill[t]] = (r as u32, nv);
+                fill[t] += 1;
+            }
+        }
+        let mut s = vec![0.0; nc * nc];
+        s.par_chunks_mut(nc)
+            .enumerate()
+            .with_min_len(16)
+            .for_each(|(r, s_row)| {
+                let a = self.rows[r].dir;
+                for &(i, n_ri) in &self.entries[r] {
+                    let t = slot(i);
+                    let mi = m[i as usize];
+                    for &(q, n_qi) in &by_particle[ptr[t]..ptr[t + 1]] {
+                        let b = self.rows[q as usize].dir;
+                        let col = [(0.0 + n_qi * b[0]) / mi, (0.0 + n_qi * b[1]) / mi];
+                        s_row[q as usize] += n_ri * (a[0] * col[0] + a[1] * col[1]);
+                    }
+                }
+            });
+        s
+    }
+
+    /// S = B M⁻¹ Bᵀ with a consistent mass: column j = B M⁻¹ (row j of
+    /// B)ᵀ. M = M_s ⊗ I₂, so M⁻¹ acts on the x and y parts of Bᵀ
+    /// separately: blocks of 64 rows give 128 scalar right-hand sides per
+    /// blocked solve (one buffer for all blocks); the rows of B are
+    /// applied to the solved columns in place, in parallel over rows.
+    fn schur_consistent(&self, mass: &mut Mass) -> Result<Vec<f64>, FactorError> {
+        use rayon::prelude::*;
+        let n = mass.n();
+        let nc = self.rows.len();
+        let mut s = vec![0.0; nc * nc];
+        let block = 64;
+        let mut rhs = Vec::new();
+        for j0 in (0..nc).step_by(block) {
+            let j1 = (j0 + block).min(nc);
+            let m = j1 - j0;
+            rhs.clear();
+            rhs.resize(2 * m * n, 0.0);
+            for j in j0..j1 {
+                let a = self.rows[j].dir;
+                for &(i, nv) in &self.entries[j] {
+                    rhs[(2 * (j - j0)) * n + i as usize] += nv * a[0];
+                    rhs[(2 * (j - j0) + 1) * n + i as usize] += nv * a[1];
+                }
+            }
+            mass.solve_many(&mut rhs, 2 * m).map_err(|e| match e {
+                FactorError::Structure { detail, .. } => FactorError::Structure {
+                    what: "constraint (B M⁻¹ Bᵀ)".into(),
+                    detail,
+                },
+                other => other,
+            })?;
+            let rhs = &rhs;
+            s.par_chunks_mut(nc).enumerate().for_each(|(r, s_row)| {
+                let a = self.rows[r].dir;
+                for j in j0..j1 {
+                    let (cx, cy) = (&rhs[2 * (j - j0) * n..], &rhs[(2 * (j - j0) + 1) * n..]);
+                    s_row[j] = self.entries[r]
+                        .iter()
+                        .map(|&(i, nv)| nv * (a[0] * cx[i as usize] + a[1] * cy[i as usize]))
+                        .sum();
+                }
+            });
+        }
+        Ok(s)
     }
 
     /// Number of constraint rows.
