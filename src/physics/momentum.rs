@@ -361,6 +361,16 @@ pub fn internal_force(
 
 /// f_I = Σ_{g ∋ I} P_g · (w_g ∇N_I(X_g)), in the fixed order of the transpose.
 pub fn gather(tr: &Transpose, out: &[PointOutput], f_int: &mut [[f64; 2]]) {
+    gather_by(tr, |g| &out[g].p, f_int);
+}
+
+/// [`gather`] with P_g read by `p_of(g)` (the stable step keeps only P,
+/// 32 B per point, instead of the 104-byte [`PointOutput`]).
+#[inline(always)]
+fn gather_by<'a, P>(tr: &Transpose, p_of: P, f_int: &mut [[f64; 2]])
+where
+    P: Fn(usize) -> &'a [f64; 4] + Sync,
+{
     f_int
         .par_iter_mut()
         .enumerate()
@@ -368,7 +378,7 @@ pub fn gather(tr: &Transpose, out: &[PointOutput], f_int: &mut [[f64; 2]]) {
         .for_each(|(i, fi)| {
             let mut s = [0.0; 2];
             for k in tr.start[i]..tr.start[i + 1] {
-                let p = &out[tr.point[k] as usize].p;
+                let p = p_of(tr.point[k] as usize);
                 let c = tr.wgrad[k];
                 s[0] += p[0] * c[0] + p[1] * c[1];
                 s[1] += p[2] * c[0] + p[3] * c[1];
@@ -386,11 +396,11 @@ pub fn linear_stiffness_action(
     tr: &Transpose,
     lame: (f64, f64),
     x: &[[f64; 2]],
-    stress: &mut Vec<PointOutput>,
+    stress: &mut Vec<[f64; 4]>,
     out: &mut [[f64; 2]],
 ) {
     let (l, mu) = lame;
-    stress.resize(rule.len(), PointOutput::default());
+    stress.resize(rule.len(), [0.0; 4]);
     stress
         .par_iter_mut()
         .enumerate()
@@ -399,12 +409,13 @@ pub fn linear_stiffness_action(
             let h = rule.shapes.gradient(g, x);
             let exy = 0.5 * (h[1] + h[2]);
             let tr_e = h[0] + h[3];
-            s.p = [
+            *s = [
                 l * tr_e + 2.0 * mu * h[0],
                 2.0 * mu * exy,
                 2.0 * mu * exy,
                 l * tr_e + 2.0 * mu * h[3],
             ];
         });
-    gather(tr, stress, out);
+    let stress = &stress[..];
+    gather_by(tr, |g| &stress[g], out);
 }

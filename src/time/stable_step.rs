@@ -13,7 +13,6 @@
 //! returned step is 2/√R; the problem's safety factor multiplies it.
 
 use crate::discretization::IntegrationRule;
-use crate::material::PointOutput;
 use crate::physics::momentum::{linear_stiffness_action, Transpose};
 use crate::solver::mass::Mass;
 
@@ -52,7 +51,7 @@ pub fn stable_step(
     let mut x: Vec<[f64; 2]> = (0..n).map(|_| [rnd(), rnd()]).collect();
     let mut kx = vec![[0.0; 2]; n];
     let mut mx = vec![[0.0; 2]; n];
-    let mut stress: Vec<PointOutput> = Vec::new();
+    let mut stress: Vec<[f64; 4]> = Vec::new();
     let dot = |a: &[[f64; 2]], b: &[[f64; 2]]| {
         a.iter()
             .zip(b)
