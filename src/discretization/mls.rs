@@ -123,6 +123,37 @@ impl ShapeTable {
         t
     }
 
+    /// Appends one row (the table must hold its leading 0 offset).
+    pub fn push_row(&mut self, row: &[(u32, f64, [f64; 2])]) {
+        for &(k, n, g) in row {
+            self.index.push(k);
+            self.n.push(n);
+            self.grad.push(g);
+        }
+        self.offsets.push(self.index.len());
+    }
+
+    /// Concatenates tables row-wise in order.
+    pub fn concat(parts: Vec<ShapeTable>) -> Self {
+        let total: usize = parts.iter().map(|t| t.index.len()).sum();
+        let rows: usize = parts.iter().map(|t| t.rows()).sum();
+        let mut t = ShapeTable {
+            offsets: Vec::with_capacity(rows + 1),
+            index: Vec::with_capacity(total),
+            n: Vec::with_capacity(total),
+            grad: Vec::with_capacity(total),
+        };
+        t.offsets.push(0);
+        for p in parts {
+            let base = t.index.len();
+            t.offsets.extend(p.offsets[1..].iter().map(|&o| o + base));
+            t.index.extend_from_slice(&p.index);
+            t.n.extend_from_slice(&p.n);
+            t.grad.extend_from_slice(&p.grad);
+        }
+        t
+    }
+
     /// Sets row g's values and gradients to zero, keeping its particles
     /// (a dropped point: it carries no stress, the structure stays valid).
     pub fn zero_row(&mut self, g: usize) {
@@ -193,7 +224,59 @@ pub fn shape_row(
     let rho = params.rho;
     let check_vis = vis.near_boundary(x, rho * std::f64::consts::SQRT_2);
     // Weights and shifted basis of the particles in the support.
-    let mut w_list: Vec<(u32, f64, [f64; 2], Vector3<f64>)> = Vec::with_capacity(32);
+    SUPPORT.with(|w| {
+        let mut w = w.borrow_mut();
+        shape_row_in(x, particles, grid, params, vis, check_vis, &mut w, row)
+    })
+}
+
+/// The moment matrix A = Σ w p pᵀ and its derivatives A_,k = Σ w_,k p pᵀ
+/// over a support. They are symmetric and p₀ = 1, so only the six upper
+/// entries are accumulated, each as a_ij += (p_i p_j) w exactly as the full
+/// outer-product form adds it (1 · p_j = p_j exactly), and mirrored: the
+/// same matrices to the bit with 18 of the 54 multiply-adds per particle.
+#[inline]
+fn moments(w_list: &Support) -> (Matrix3<f64>, Matrix3<f64>, Matrix3<f64>) {
+    let mut a = [0.0f64; 6];
+    let mut ax = [0.0f64; 6];
+    let mut ay = [0.0f64; 6];
+    for &(_, w, gw, p) in w_list.iter() {
+        // (00, 01, 02, 11, 12, 22) of p pᵀ.
+        let pp = [1.0, p[1], p[2], p[1] * p[1], p[1] * p[2], p[2] * p[2]];
+        for k in 0..6 {
+            a[k] += pp[k] * w;
+            ax[k] += pp[k] * gw[0];
+            ay[k] += pp[k] * gw[1];
+        }
+    }
+    let full = |m: [f64; 6]| Matrix3::new(m[0], m[1], m[2], m[1], m[3], m[4], m[2], m[4], m[5]);
+    (full(a), full(ax), full(ay))
+}
+
+/// The particles of one support: (index, w, ∇w, shifted basis p).
+type Support = Vec<(u32, f64, [f64; 2], Vector3<f64>)>;
+
+thread_local! {
+    /// [`shape_row`]'s scratch support list, one per thread (no allocation
+    /// per evaluation point).
+    static SUPPORT: std::cell::RefCell<Support> = std::cell::RefCell::new(Vec::with_capacity(64));
+}
+
+/// [`shape_row`] with the support list `w_list` as scratch.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn shape_row_in(
+    x: [f64; 2],
+    particles: &[[f64; 2]],
+    grid: &CellGrid,
+    params: MlsParams,
+    vis: &dyn Visibility,
+    check_vis: bool,
+    w_list: &mut Support,
+    row: &mut ShapeRow,
+) -> Result<(), MlsError> {
+    let rho = params.rho;
+    w_list.clear();
     grid.for_each_candidate(x, rho, |k| {
         let xi = particles[k];
         if let Some((w, gw)) = weight(params.shape, x, xi, rho) {
@@ -203,15 +286,7 @@ pub fn shape_row(
             }
         }
     });
-    let mut a = Matrix3::zeros();
-    let mut ax = Matrix3::zeros();
-    let mut ay = Matrix3::zeros();
-    for &(_, w, gw, p) in &w_list {
-        let pp = p * p.transpose();
-        a += pp * w;
-        ax += pp * gw[0];
-        ay += pp * gw[1];
-    }
+    let (a, ax, ay) = moments(w_list);
     let inv = invert_moment(&a).ok_or(MlsError::SingularMoment {
         at: x,
         neighbours: w_list.len(),
@@ -219,7 +294,7 @@ pub fn shape_row(
     let gamma = inv.column(0).into_owned(); // A⁻¹ p(x), p(x) = [1, 0, 0]
     let gx = inv * (Vector3::new(0.0, 1.0 / rho, 0.0) - ax * gamma);
     let gy = inv * (Vector3::new(0.0, 0.0, 1.0 / rho) - ay * gamma);
-    for &(k, w, gw, p) in &w_list {
+    for &(k, w, gw, p) in w_list.iter() {
         let gp = gamma.dot(&p);
         let n = gp * w;
         let dnx = gx.dot(&p) * w + gp * gw[0];
@@ -239,14 +314,29 @@ pub fn build_table(
     params: MlsParams,
     vis: &dyn Visibility,
 ) -> Result<ShapeTable, MlsError> {
-    let rows: Vec<ShapeRow> = points
-        .par_iter()
-        .map_init(ShapeRow::new, |buf, &x| {
-            shape_row(x, particles, grid, params, vis, buf).map(|_| buf.clone())
+    // Rows in chunks of TABLE_CHUNK points, each chunk one flat table (no
+    // per-row allocation), concatenated in order: the result does not
+    // depend on the number of threads.
+    let chunks: Vec<ShapeTable> = points
+        .par_chunks(TABLE_CHUNK)
+        .map_init(ShapeRow::new, |buf, xs| {
+            let mut t = ShapeTable {
+                offsets: Vec::with_capacity(xs.len() + 1),
+                ..ShapeTable::default()
+            };
+            t.offsets.push(0);
+            for &x in xs {
+                shape_row(x, particles, grid, params, vis, buf)?;
+                t.push_row(buf);
+            }
+            Ok(t)
         })
         .collect::<Result<_, _>>()?;
-    Ok(ShapeTable::from_rows(rows))
+    Ok(ShapeTable::concat(chunks))
 }
+
+/// Points per parallel chunk of [`build_table`].
+const TABLE_CHUNK: usize = 2048;
 
 /// Largest growth of a rebuilt row's shape-function gradient, max|∇N|
 /// new over old, that a row may take; beyond it the point is dropped.
@@ -365,4 +455,48 @@ fn invert_moment(a: &Matrix3<f64>) -> Option<Matrix3<f64>> {
         (c(0, 1) * c(2, 0) - c(0, 0) * c(2, 1)) * d,
         (c(0, 0) * c(1, 1) - c(0, 1) * c(1, 0)) * d,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn moments_match_the_outer_product_form_bit_for_bit() {
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        for _ in 0..20000 {
+            let n = 5 + (rnd().abs() * 40.0) as usize;
+            let list: Support = (0..n)
+                .map(|k| {
+                    (
+                        k as u32,
+                        rnd().abs(),
+                        [rnd() * 3.0, rnd() * 7.0],
+                        Vector3::new(1.0, rnd() * 2.0, rnd() * 2.0),
+                    )
+                })
+                .collect();
+            let mut a = Matrix3::zeros();
+            let mut ax = Matrix3::zeros();
+            let mut ay = Matrix3::zeros();
+            for &(_, w, gw, p) in list.iter() {
+                let pp = p * p.transpose();
+                a += pp * w;
+                ax += pp * gw[0];
+                ay += pp * gw[1];
+            }
+            let (b, bx, by) = moments(&list);
+            for i in 0..9 {
+                assert_eq!(a[i].to_bits(), b[i].to_bits());
+                assert_eq!(ax[i].to_bits(), bx[i].to_bits());
+                assert_eq!(ay[i].to_bits(), by[i].to_bits());
+            }
+        }
+    }
 }

@@ -125,58 +125,66 @@ pub fn gauss_points(region: &dyn Region, cell: f64, order: usize) -> (Vec<[f64; 
     let hy = (hi[1] - lo[1]) / ny as f64;
     let (gx, gw) = gauss_legendre(order);
     let half_diag = 0.5 * (hx * hx + hy * hy).sqrt();
-    let cells: Vec<(Vec<[f64; 2]>, Vec<f64>)> = (0..nx * ny)
+    // Cells in chunks of CELL_CHUNK, each chunk's points in one pair of
+    // vectors (no allocation per cell), concatenated in cell order.
+    const CELL_CHUNK: usize = 1024;
+    let ncell = nx * ny;
+    let chunks: Vec<(Vec<[f64; 2]>, Vec<f64>)> = (0..ncell.div_ceil(CELL_CHUNK))
         .into_par_iter()
-        .map(|c| {
-            let (i, j) = (c % nx, c / nx);
-            let x0 = [lo[0] + i as f64 * hx, lo[1] + j as f64 * hy];
-            let centre = [x0[0] + 0.5 * hx, x0[1] + 0.5 * hy];
-            let split = if region.distance_to_boundary(centre) < half_diag {
-                2
-            } else {
-                1
-            };
-            let (sx, sy) = (hx / split as f64, hy / split as f64);
+        .map(|ch| {
             let mut pts = Vec::new();
             let mut wts = Vec::new();
             let mut segs = Vec::new();
-            for b in 0..split {
-                for a in 0..split {
-                    let o = [x0[0] + a as f64 * sx, x0[1] + b as f64 * sy];
-                    if split > 1 {
-                        let top = [o[0] + sx, o[1] + sy];
-                        segs.clear();
-                        region.boundary_edges_in_box(o, top, &mut segs);
-                        if cut_cell_points(region, o, top, &segs, &gx, &gw, &mut pts, &mut wts) {
-                            continue;
+            for c in ch * CELL_CHUNK..((ch + 1) * CELL_CHUNK).min(ncell) {
+                let (i, j) = (c % nx, c / nx);
+                let x0 = [lo[0] + i as f64 * hx, lo[1] + j as f64 * hy];
+                let centre = [x0[0] + 0.5 * hx, x0[1] + 0.5 * hy];
+                let split = if region.distance_to_boundary(centre) < half_diag {
+                    2
+                } else {
+                    1
+                };
+                if split == 1 && !region.contains(centre) {
+                    // An interior-distance test says the whole cell is on one side.
+                    continue;
+                }
+                let (sx, sy) = (hx / split as f64, hy / split as f64);
+                for b in 0..split {
+                    for a in 0..split {
+                        let o = [x0[0] + a as f64 * sx, x0[1] + b as f64 * sy];
+                        if split > 1 {
+                            let top = [o[0] + sx, o[1] + sy];
+                            segs.clear();
+                            region.boundary_edges_in_box(o, top, &mut segs);
+                            if cut_cell_points(region, o, top, &segs, &gx, &gw, &mut pts, &mut wts)
+                            {
+                                continue;
+                            }
                         }
-                    }
-                    for (q, &wq) in gw.iter().enumerate() {
-                        for (p, &wp) in gw.iter().enumerate() {
-                            let x = [
-                                o[0] + 0.5 * sx * (1.0 + gx[p]),
-                                o[1] + 0.5 * sy * (1.0 + gx[q]),
-                            ];
-                            if split == 1 || region.contains(x) {
-                                pts.push(x);
-                                wts.push(0.25 * sx * sy * wp * wq);
+                        for (q, &wq) in gw.iter().enumerate() {
+                            for (p, &wp) in gw.iter().enumerate() {
+                                let x = [
+                                    o[0] + 0.5 * sx * (1.0 + gx[p]),
+                                    o[1] + 0.5 * sy * (1.0 + gx[q]),
+                                ];
+                                if split == 1 || region.contains(x) {
+                                    pts.push(x);
+                                    wts.push(0.25 * sx * sy * wp * wq);
+                                }
                             }
                         }
                     }
                 }
             }
-            if split == 1 && !region.contains(centre) {
-                // An interior-distance test says the whole cell is on one side.
-                return (Vec::new(), Vec::new());
-            }
             (pts, wts)
         })
         .collect();
-    let mut points = Vec::new();
-    let mut weights = Vec::new();
-    for (p, w) in cells {
-        points.extend(p);
-        weights.extend(w);
+    let total: usize = chunks.iter().map(|c| c.0.len()).sum();
+    let mut points = Vec::with_capacity(total);
+    let mut weights = Vec::with_capacity(total);
+    for (p, w) in chunks {
+        points.extend_from_slice(&p);
+        weights.extend_from_slice(&w);
     }
     (points, weights)
 }
