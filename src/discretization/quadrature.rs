@@ -357,6 +357,80 @@ pub struct CellBoundary<'a> {
     pub edges: &'a [([f64; 2], [f64; 2])],
 }
 
+/// Particle index → slot in a smoothed row under construction: an
+/// open-addressing hash table (linear probing, 256 slots, a row holds a
+/// few dozen particles), so merging an edge point's row into the cell's
+/// row costs O(1) per entry instead of a scan of the row. Only the lookup
+/// changed: the row's order and every sum are those of the scan.
+struct SlotMap {
+    keys: [u32; SlotMap::SIZE],
+    vals: [u32; SlotMap::SIZE],
+    /// Entries held.
+    len: usize,
+    /// More than half the slots would be taken: the map stops inserting
+    /// and [`SlotMap::find`] scans the row instead (never met by a
+    /// smoothed row of a few dozen particles, but correct for any).
+    full: bool,
+}
+
+impl Default for SlotMap {
+    fn default() -> Self {
+        SlotMap {
+            keys: [u32::MAX; SlotMap::SIZE],
+            vals: [0; SlotMap::SIZE],
+            len: 0,
+            full: false,
+        }
+    }
+}
+
+impl SlotMap {
+    const SIZE: usize = 256;
+
+    fn clear(&mut self) {
+        self.keys = [u32::MAX; SlotMap::SIZE];
+        self.len = 0;
+        self.full = false;
+    }
+
+    #[inline]
+    fn hash(k: u32) -> usize {
+        (k.wrapping_mul(0x9E37_79B9) >> 24) as usize
+    }
+
+    /// Inserts a new key (not present).
+    #[inline]
+    fn insert(&mut self, k: u32, v: usize) {
+        if self.full || self.len >= SlotMap::SIZE / 2 {
+            self.full = true;
+            return;
+        }
+        let mut h = Self::hash(k);
+        while self.keys[h] != u32::MAX {
+            h = (h + 1) % SlotMap::SIZE;
+        }
+        self.keys[h] = k;
+        self.vals[h] = v as u32;
+        self.len += 1;
+    }
+
+    /// The slot of `k` in `row` (whose entries were all inserted).
+    #[inline]
+    fn find(&self, k: u32, row: &[(u32, f64, [f64; 2])]) -> Option<usize> {
+        if self.full {
+            return row.iter().position(|e| e.0 == k);
+        }
+        let mut h = Self::hash(k);
+        loop {
+            match self.keys[h] {
+                u32::MAX => return None,
+                key if key == k => return Some(self.vals[h] as usize),
+                _ => h = (h + 1) % SlotMap::SIZE,
+            }
+        }
+    }
+}
+
 /// Builds the SCNI rule from the particles' smoothing cells and the nodal
 /// shape table (row L = shape functions at particle L).
 pub fn nodal_rule(
@@ -371,33 +445,44 @@ pub fn nodal_rule(
     let rows: Vec<Vec<(u32, f64, [f64; 2])>> = cells
         .par_iter()
         .enumerate()
-        .map_init(ShapeRow::new, |buf, (l, cell)| {
-            // Start from the nodal values, zero smoothed gradient.
-            let mut acc: Vec<(u32, f64, [f64; 2])> = nodal
-                .range(l)
-                .map(|e| (nodal.index[e], nodal.n[e], [0.0, 0.0]))
-                .collect();
-            for &(a, b) in cell.edges {
-                let t = [b[0] - a[0], b[1] - a[1]];
-                // Outward normal times edge length: (t_y, −t_x).
-                let nl = [t[1], -t[0]];
-                for s in [0.5 - g, 0.5 + g] {
-                    let x = [a[0] + s * t[0], a[1] + s * t[1]];
-                    shape_row(x, particles, grid, params, vis, buf)?;
-                    for &(k, n, _) in buf.iter() {
-                        let c = 0.5 * n / cell.area;
-                        match acc.iter_mut().find(|e| e.0 == k) {
-                            Some(e) => {
-                                e.2[0] += c * nl[0];
-                                e.2[1] += c * nl[1];
+        .map_init(
+            || (ShapeRow::new(), SlotMap::default()),
+            |(buf, slots), (l, cell)| {
+                // Start from the nodal values, zero smoothed gradient.
+                let mut acc: Vec<(u32, f64, [f64; 2])> = nodal
+                    .range(l)
+                    .map(|e| (nodal.index[e], nodal.n[e], [0.0, 0.0]))
+                    .collect();
+                slots.clear();
+                for (s, e) in acc.iter().enumerate() {
+                    slots.insert(e.0, s);
+                }
+                for &(a, b) in cell.edges {
+                    let t = [b[0] - a[0], b[1] - a[1]];
+                    // Outward normal times edge length: (t_y, −t_x).
+                    let nl = [t[1], -t[0]];
+                    for s in [0.5 - g, 0.5 + g] {
+                        let x = [a[0] + s * t[0], a[1] + s * t[1]];
+                        shape_row(x, particles, grid, params, vis, buf)?;
+                        for &(k, n, _) in buf.iter() {
+                            let c = 0.5 * n / cell.area;
+                            match slots.find(k, &acc) {
+                                Some(s) => {
+                                    let e = &mut acc[s];
+                                    e.2[0] += c * nl[0];
+                                    e.2[1] += c * nl[1];
+                                }
+                                None => {
+                                    slots.insert(k, acc.len());
+                                    acc.push((k, 0.0, [c * nl[0], c * nl[1]]));
+                                }
                             }
-                            None => acc.push((k, 0.0, [c * nl[0], c * nl[1]])),
                         }
                     }
                 }
-            }
-            Ok(acc)
-        })
+                Ok(acc)
+            },
+        )
         .collect::<Result<_, MlsError>>()?;
     let t = ShapeTable::from_rows(rows);
     Ok(IntegrationRule {

@@ -209,8 +209,8 @@ impl DenseCholesky {
             let (done, rest) = l.split_at_mut((j + 1) * n);
             let row_j = &mut done[j * n..];
             let mut d = row_j[j];
-            for k in fj..j {
-                d -= row_j[k] * row_j[k];
+            for &x in &row_j[fj..j] {
+                d -= x * x;
             }
             if d.is_nan() || d <= 0.0 {
                 return Err(FactorError::NotPositiveDefinite {
@@ -227,9 +227,10 @@ impl DenseCholesky {
                     if fi > j {
                         return;
                     }
+                    let k0 = fi.max(fj);
                     let mut s = row_i[j];
-                    for k in fi.max(fj)..j {
-                        s -= row_i[k] * row_j[k];
+                    for (x, y) in row_i[k0..j].iter().zip(&row_j[k0..j]) {
+                        s -= x * y;
                     }
                     row_i[j] = s / d;
                 });
