@@ -133,25 +133,49 @@ impl ShapeTable {
         self.offsets.push(self.index.len());
     }
 
-    /// Concatenates tables row-wise in order.
+    /// Concatenates tables row-wise in order. The destination is allocated
+    /// zeroed (its pages are mapped on their first write) and each part is
+    /// copied into its own range in parallel: at 4M Gauss points the table
+    /// holds 1.5 GB, and touching that much fresh memory from one thread
+    /// was 3.6 s of the 12.7 s set-up at 1M particles (docs/performance.md,
+    /// "Set-up at a million particles"). The same entries in the same
+    /// order as a serial concatenation.
     pub fn concat(parts: Vec<ShapeTable>) -> Self {
         let total: usize = parts.iter().map(|t| t.index.len()).sum();
         let rows: usize = parts.iter().map(|t| t.rows()).sum();
-        let mut t = ShapeTable {
-            offsets: Vec::with_capacity(rows + 1),
-            index: Vec::with_capacity(total),
-            n: Vec::with_capacity(total),
-            grad: Vec::with_capacity(total),
-        };
-        t.offsets.push(0);
-        for p in parts {
-            let base = t.index.len();
-            t.offsets.extend(p.offsets[1..].iter().map(|&o| o + base));
-            t.index.extend_from_slice(&p.index);
-            t.n.extend_from_slice(&p.n);
-            t.grad.extend_from_slice(&p.grad);
+        let mut offsets = Vec::with_capacity(rows + 1);
+        offsets.push(0);
+        for p in &parts {
+            let base = offsets[offsets.len() - 1];
+            offsets.extend(p.offsets[1..].iter().map(|&o| o + base));
         }
-        t
+        let mut index = vec![0u32; total];
+        let mut n = vec![0.0f64; total];
+        let mut grad = vec![[0.0f64; 2]; total];
+        // One disjoint destination range per part.
+        let mut jobs = Vec::with_capacity(parts.len());
+        let (mut ri, mut rn, mut rg) = (&mut index[..], &mut n[..], &mut grad[..]);
+        for p in &parts {
+            let len = p.index.len();
+            let (a, rest) = std::mem::take(&mut ri).split_at_mut(len);
+            ri = rest;
+            let (b, rest) = std::mem::take(&mut rn).split_at_mut(len);
+            rn = rest;
+            let (c, rest) = std::mem::take(&mut rg).split_at_mut(len);
+            rg = rest;
+            jobs.push((p, a, b, c));
+        }
+        jobs.into_par_iter().for_each(|(p, a, b, c)| {
+            a.copy_from_slice(&p.index);
+            b.copy_from_slice(&p.n);
+            c.copy_from_slice(&p.grad);
+        });
+        ShapeTable {
+            offsets,
+            index,
+            n,
+            grad,
+        }
     }
 
     /// Sets row g's values and gradients to zero, keeping its particles
@@ -460,6 +484,33 @@ fn invert_moment(a: &Matrix3<f64>) -> Option<Matrix3<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The parallel concatenation holds exactly the rows of the serial
+    /// one (`from_rows` over all rows in order), parts of uneven length and
+    /// an empty part included.
+    #[test]
+    fn concat_matches_the_serial_rows_exactly() {
+        let row = |g: usize| -> ShapeRow {
+            (0..(g % 5))
+                .map(|k| {
+                    let v = (g * 7 + k) as f64 * 0.125;
+                    ((g + k) as u32, v, [v + 1.0, -v])
+                })
+                .collect()
+        };
+        let rows: Vec<ShapeRow> = (0..40).map(row).collect();
+        let serial = ShapeTable::from_rows(rows.clone());
+        let mut parts = Vec::new();
+        let mut it = rows.into_iter();
+        for len in [3usize, 0, 17, 1, 19] {
+            parts.push(ShapeTable::from_rows(it.by_ref().take(len).collect()));
+        }
+        let joined = ShapeTable::concat(parts);
+        assert_eq!(joined.offsets, serial.offsets);
+        assert_eq!(joined.index, serial.index);
+        assert_eq!(joined.n, serial.n);
+        assert_eq!(joined.grad, serial.grad);
+    }
 
     #[test]
     fn moments_match_the_outer_product_form_bit_for_bit() {
