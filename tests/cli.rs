@@ -113,6 +113,35 @@ fn info_reports_what_the_scene_computes() {
     }
 }
 
+/// A Gauss point beside the notch-cap corner of the 50 m/s Kalthoff scene
+/// at 0.7 mm with particle seed 13 sees two particles (docs/validation.md,
+/// "Seed 13 at 0.7 mm does not build"): the build stops with exit 2, names
+/// the point, and says that the visibility criterion hid the others, so
+/// the user is not sent to the dilation alone.
+#[test]
+fn info_names_a_support_starved_by_the_visibility_criterion() {
+    let (code, _, err) = cpm(&[
+        "info",
+        root()
+            .join("problems/kalthoff_winkler_high.toml")
+            .to_str()
+            .unwrap(),
+        "--set",
+        "particles.spacing=0.7e-3",
+        "--set",
+        "particles.seed=13",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    for part in [
+        "MLS moment matrix singular at (4.987241e-2, 2.514792e-2)",
+        "with 2 particles in the support",
+        "hidden by the visibility criterion",
+        "particles.seed",
+    ] {
+        assert!(err.contains(part), "missing `{part}` in\n{err}");
+    }
+}
+
 /// The file of the last entry of a .pvd collection.
 fn last_snapshot(pvd: &str) -> String {
     pvd.rsplit("file=\"")

@@ -63,16 +63,37 @@ pub struct MlsParams {
 pub enum MlsError {
     /// The moment matrix is singular: fewer than 3 non-collinear particles
     /// in the support (support too small, or a point cut off by a notch).
-    #[error(
-        "MLS moment matrix singular at ({:.6e}, {:.6e}) with {} particles in the support: increase discretization.dilation",
-        .at[0], .at[1], .neighbours
-    )]
+    #[error("{}", singular_message(.at, *.neighbours, *.hidden))]
     SingularMoment {
         /// The evaluation point.
         at: [f64; 2],
         /// Number of particles found in the support.
         neighbours: usize,
+        /// Particles inside the support radius that the visibility
+        /// criterion hid (behind a notch, a hole or a crack).
+        hidden: usize,
     },
+}
+
+/// The message of [`MlsError::SingularMoment`]: where, how many particles
+/// the point saw and, when the visibility criterion hid some, that the
+/// point lies beside a boundary feature (a larger support is then not the
+/// only remedy).
+fn singular_message(at: &[f64; 2], neighbours: usize, hidden: usize) -> String {
+    let mut m = format!(
+        "MLS moment matrix singular at ({:.6e}, {:.6e}) with {} particles in the support",
+        at[0], at[1], neighbours
+    );
+    if hidden > 0 {
+        m.push_str(&format!(
+            " ({hidden} more inside the support radius are hidden by the visibility criterion: \
+             the point lies beside a notch, hole or crack corner); increase \
+             discretization.dilation, refine particles.spacing or try another particles.seed"
+        ));
+    } else {
+        m.push_str(": increase discretization.dilation");
+    }
+    m
 }
 
 /// Shape functions and gradients at a list of evaluation points, stored as
@@ -301,12 +322,17 @@ fn shape_row_in(
 ) -> Result<(), MlsError> {
     let rho = params.rho;
     w_list.clear();
+    let mut hidden = 0usize;
     grid.for_each_candidate(x, rho, |k| {
         let xi = particles[k];
         if let Some((w, gw)) = weight(params.shape, x, xi, rho) {
-            if w > 0.0 && (!check_vis || vis.visible(x, xi)) {
-                let p = Vector3::new(1.0, (xi[0] - x[0]) / rho, (xi[1] - x[1]) / rho);
-                w_list.push((k as u32, w, gw, p));
+            if w > 0.0 {
+                if !check_vis || vis.visible(x, xi) {
+                    let p = Vector3::new(1.0, (xi[0] - x[0]) / rho, (xi[1] - x[1]) / rho);
+                    w_list.push((k as u32, w, gw, p));
+                } else {
+                    hidden += 1;
+                }
             }
         }
     });
@@ -314,6 +340,7 @@ fn shape_row_in(
     let inv = invert_moment(&a).ok_or(MlsError::SingularMoment {
         at: x,
         neighbours: w_list.len(),
+        hidden,
     })?;
     let gamma = inv.column(0).into_owned(); // A⁻¹ p(x), p(x) = [1, 0, 0]
     let gx = inv * (Vector3::new(0.0, 1.0 / rho, 0.0) - ax * gamma);
