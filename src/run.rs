@@ -477,6 +477,7 @@ pub fn snapshot(
             q: cracks.q,
             particles: &model.particles,
             points: None,
+            sides: None,
         });
     let rule = &model.rule;
     // F at integration point g, as the solver forms it.

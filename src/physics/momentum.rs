@@ -222,6 +222,69 @@ pub struct Enrichment<'a> {
     /// every row is searched): [`Enrichment::add_to`] skips the others,
     /// which it would leave unchanged anyway.
     pub points: Option<&'a [bool]>,
+    /// S_J(X_g) per entry e of the rule's shape table whose particle is
+    /// cracked ([`EnrichedSides`]; None: evaluated from the crack
+    /// geometry). The values are the same ±1 either way.
+    pub sides: Option<&'a [f64]>,
+}
+
+/// S_J(X_g) of the cracked particles at the points of their supports, per
+/// entry of the rule's shape table, kept between steps. With band
+/// enrichment S_J is the side of the crack path ([`polyline_side`]
+/// (crate::fracture::cracks::polyline_side)), a search over the path's
+/// pieces: evaluated at every step for every enriched entry it was 11% of
+/// the low-speed Kalthoff run. The reference points X_g never move (total
+/// Lagrangian), so S_J(X_g) changes only when J's crack geometry (path,
+/// anchor, normal) does: [`EnrichedSides::update`] re-evaluates a cracked
+/// particle's entries when its geometry differs from the one they were
+/// evaluated with, and the new cracked particles'. Entries of uncracked
+/// particles are not read.
+#[derive(Debug, Clone, Default)]
+pub struct EnrichedSides {
+    /// S per table entry (0 where not evaluated).
+    pub sides: Vec<f64>,
+    /// The geometry each cracked particle's entries were evaluated with.
+    seen: Vec<SideKey>,
+}
+
+/// What S_J depends on besides X: J's crack path, anchor and normal.
+type SideKey = (Vec<[f64; 2]>, [f64; 2], [f64; 2]);
+
+impl EnrichedSides {
+    /// Brings the cache up to date with `set` (see the type's docs).
+    pub fn update(
+        &mut self,
+        rule: &IntegrationRule,
+        tr: &Transpose,
+        set: &crate::fracture::CrackSet,
+        particles: &[[f64; 2]],
+    ) {
+        let nnz = rule.shapes.index.len();
+        if self.sides.len() != nnz || self.seen.len() > set.len() {
+            self.sides.clear();
+            self.sides.resize(nnz, 0.0);
+            self.seen.clear();
+        }
+        for c in 0..set.len() {
+            let same = self.seen.get(c).is_some_and(|(path, anchor, normal)| {
+                *path == set.path[c] && *anchor == set.anchor[c] && *normal == set.normal[c]
+            });
+            if same {
+                continue;
+            }
+            let j = set.particles[c];
+            for k in tr.start[j]..tr.start[j + 1] {
+                let g = tr.point[k] as usize;
+                self.sides[tr.entry[k] as usize] = set.side(c, particles[j], rule.points[g]);
+            }
+            let key = (set.path[c].clone(), set.anchor[c], set.normal[c]);
+            if c < self.seen.len() {
+                self.seen[c] = key;
+            } else {
+                self.seen.push(key);
+            }
+        }
+    }
 }
 
 impl Enrichment<'_> {
@@ -236,7 +299,10 @@ impl Enrichment<'_> {
             let c = self.set.crack_of[j];
             if c != u32::MAX {
                 let c = c as usize;
-                let s = self.set.side(c, self.particles[j], xg);
+                let s = match self.sides {
+                    Some(sides) => sides[e],
+                    None => self.set.side(c, self.particles[j], xg),
+                };
                 let q = self.q[c];
                 let dn = shapes.grad[e];
                 f[0] += s * q[0] * dn[0];
@@ -283,13 +349,14 @@ impl Enrichment<'_> {
         f_q: &mut [[f64; 2]],
     ) {
         for (c, fq) in f_q.iter_mut().enumerate().take(self.set.len()) {
-            *fq = enriched_force(rule, tr, out, self.set, c, self.particles);
+            *fq = enriched_force(rule, tr, out, self.set, c, self.particles, self.sides);
         }
     }
 }
 
 /// f_q,J = Σ_g S_J(X_g) P_g · (w_g ∇N_J(X_g)) for the cracked particle of
-/// index `c` in `set`, in the fixed order of the transpose.
+/// index `c` in `set`, in the fixed order of the transpose; `sides` the
+/// cached S_J(X_g) per table entry ([`EnrichedSides`]) or None.
 pub fn enriched_force(
     rule: &IntegrationRule,
     tr: &Transpose,
@@ -297,12 +364,16 @@ pub fn enriched_force(
     set: &crate::fracture::CrackSet,
     c: usize,
     particles: &[[f64; 2]],
+    sides: Option<&[f64]>,
 ) -> [f64; 2] {
     let j = set.particles[c];
     let mut s2 = [0.0; 2];
     for k in tr.start[j]..tr.start[j + 1] {
         let g = tr.point[k] as usize;
-        let s = set.side(c, particles[j], rule.points[g]);
+        let s = match sides {
+            Some(sides) => sides[tr.entry[k] as usize],
+            None => set.side(c, particles[j], rule.points[g]),
+        };
         let p = &out[g].p;
         let w = tr.wgrad[k];
         s2[0] += s * (p[0] * w[0] + p[1] * w[1]);

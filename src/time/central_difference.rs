@@ -424,6 +424,7 @@ impl Explicit {
                 partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
                 rebuild: (Vec::new(), Vec::new()),
                 enriched_points: (Vec::new(), 0),
+                enriched_sides: Default::default(),
             },
             state: State {
                 plastic_work: 0.0,
@@ -493,12 +494,16 @@ impl Explicit {
                 }
             }
             *covered = set.len();
+            self.ws
+                .enriched_sides
+                .update(&m.rule, tr, set, &m.particles);
         }
         let enrichment = m.cracks.as_ref().map(|set| Enrichment {
             set,
             q: &self.state.crack_state.q,
             particles: &m.particles,
             points: Some(&self.ws.enriched_points.0),
+            sides: Some(&self.ws.enriched_sides.sides),
         });
         internal_force(
             &m.rule,
@@ -1109,6 +1114,7 @@ impl Explicit {
         self.thermal.restore(heat)?;
         // The mask of enriched points is rebuilt at the next force evaluation.
         self.ws.enriched_points = (Vec::new(), 0);
+        self.ws.enriched_sides = Default::default();
         Ok(())
     }
 }

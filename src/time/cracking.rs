@@ -387,6 +387,7 @@ impl Growth<'_> {
                 set,
                 ci,
                 &self.model.particles,
+                None,
             );
             self.state.crack_state.f[ci] = f;
             let crack = &mut self.state.grown[crack_index];
@@ -573,6 +574,7 @@ impl Growth<'_> {
                 set,
                 c,
                 &self.model.particles,
+                None,
             );
         }
     }
@@ -645,6 +647,7 @@ impl Growth<'_> {
             q: &self.state.crack_state.q,
             particles: &m.particles,
             points: None,
+            sides: None,
         };
         let mut raised = 0;
         for &g in rows.iter() {

@@ -110,6 +110,9 @@ pub struct Workspace {
     /// mask covers; extended as particles crack, rebuilt when empty (after
     /// a restore).
     pub enriched_points: (Vec<bool>, usize),
+    /// The cracked particles' S_J(X_g) per shape-table entry, re-evaluated
+    /// only where the crack geometry changed; emptied after a restore.
+    pub enriched_sides: crate::physics::momentum::EnrichedSides,
 }
 
 /// What crack growth changes in the discretisation: the crack set (cracked
