@@ -225,7 +225,7 @@ pub struct Enrichment<'a> {
     /// S_J(X_g) per entry e of the rule's shape table whose particle is
     /// cracked ([`EnrichedSides`]; None: evaluated from the crack
     /// geometry). The values are the same ±1 either way.
-    pub sides: Option<&'a [f64]>,
+    pub sides: Option<&'a [i8]>,
 }
 
 /// S_J(X_g) of the cracked particles at the points of their supports, per
@@ -241,8 +241,9 @@ pub struct Enrichment<'a> {
 /// particles are not read.
 #[derive(Debug, Clone, Default)]
 pub struct EnrichedSides {
-    /// S per table entry (0 where not evaluated).
-    pub sides: Vec<f64>,
+    /// S per table entry, ±1 (0 where not evaluated); one byte per entry
+    /// (52 MB at 4M Gauss points), allocated only in scenes with cracks.
+    pub sides: Vec<i8>,
     /// The geometry each cracked particle's entries were evaluated with.
     seen: Vec<SideKey>,
 }
@@ -262,7 +263,7 @@ impl EnrichedSides {
         let nnz = rule.shapes.index.len();
         if self.sides.len() != nnz || self.seen.len() > set.len() {
             self.sides.clear();
-            self.sides.resize(nnz, 0.0);
+            self.sides.resize(nnz, 0);
             self.seen.clear();
         }
         for c in 0..set.len() {
@@ -275,7 +276,8 @@ impl EnrichedSides {
             let j = set.particles[c];
             for k in tr.start[j]..tr.start[j + 1] {
                 let g = tr.point[k] as usize;
-                self.sides[tr.entry[k] as usize] = set.side(c, particles[j], rule.points[g]);
+                let s = set.side(c, particles[j], rule.points[g]);
+                self.sides[tr.entry[k] as usize] = if s > 0.0 { 1 } else { -1 };
             }
             let key = (set.path[c].clone(), set.anchor[c], set.normal[c]);
             if c < self.seen.len() {
@@ -300,7 +302,7 @@ impl Enrichment<'_> {
             if c != u32::MAX {
                 let c = c as usize;
                 let s = match self.sides {
-                    Some(sides) => sides[e],
+                    Some(sides) => f64::from(sides[e]),
                     None => self.set.side(c, self.particles[j], xg),
                 };
                 let q = self.q[c];
@@ -364,14 +366,14 @@ pub fn enriched_force(
     set: &crate::fracture::CrackSet,
     c: usize,
     particles: &[[f64; 2]],
-    sides: Option<&[f64]>,
+    sides: Option<&[i8]>,
 ) -> [f64; 2] {
     let j = set.particles[c];
     let mut s2 = [0.0; 2];
     for k in tr.start[j]..tr.start[j + 1] {
         let g = tr.point[k] as usize;
         let s = match sides {
-            Some(sides) => sides[tr.entry[k] as usize],
+            Some(sides) => f64::from(sides[tr.entry[k] as usize]),
             None => set.side(c, particles[j], rule.points[g]),
         };
         let p = &out[g].p;
