@@ -223,27 +223,31 @@ pub struct Enrichment<'a> {
     /// which it would leave unchanged anyway.
     pub points: Option<&'a [bool]>,
     /// S_J(X_g) per entry e of the rule's shape table whose particle is
-    /// cracked ([`EnrichedSides`]; None: evaluated from the crack
+    /// cracked ([`EnrichmentCache::sides`]; None: evaluated from the crack
     /// geometry). The values are the same ±1 either way.
     pub sides: Option<&'a [i8]>,
 }
 
-/// S_J(X_g) of the cracked particles at the points of their supports, per
-/// entry of the rule's shape table, kept between steps. With band
+/// What the step's enrichment derives from the crack set and keeps between
+/// steps: the points whose rows hold a cracked particle (the only ones the
+/// enrichment changes), and S_J(X_g) of the cracked particles at the
+/// points of their supports, per entry of the rule's shape table. With band
 /// enrichment S_J is the side of the crack path ([`polyline_side`]
 /// (crate::fracture::cracks::polyline_side)), a search over the path's
 /// pieces: evaluated at every step for every enriched entry it was 11% of
 /// the low-speed Kalthoff run. The reference points X_g never move (total
 /// Lagrangian), so S_J(X_g) changes only when J's crack geometry (path,
-/// anchor, normal) does: [`EnrichedSides::update`] re-evaluates a cracked
-/// particle's entries when its geometry differs from the one they were
-/// evaluated with, and the new cracked particles'. Entries of uncracked
-/// particles are not read.
+/// anchor, normal) does: [`EnrichmentCache::update`] re-evaluates a
+/// cracked particle's entries (and marks its points) when its geometry
+/// differs from the one they were evaluated with, and the new cracked
+/// particles'. Entries of uncracked particles are not read.
 #[derive(Debug, Clone, Default)]
-pub struct EnrichedSides {
+pub struct EnrichmentCache {
     /// S per table entry, ±1 (0 where not evaluated); one byte per entry
     /// (52 MB at 4M Gauss points), allocated only in scenes with cracks.
     pub sides: Vec<i8>,
+    /// Per integration point: whether its row holds a cracked particle.
+    pub points: Vec<bool>,
     /// The geometry each cracked particle's entries were evaluated with.
     seen: Vec<SideKey>,
 }
@@ -251,7 +255,7 @@ pub struct EnrichedSides {
 /// What S_J depends on besides X: J's crack path, anchor and normal.
 type SideKey = (Vec<[f64; 2]>, [f64; 2], [f64; 2]);
 
-impl EnrichedSides {
+impl EnrichmentCache {
     /// Brings the cache up to date with `set` (see the type's docs).
     pub fn update(
         &mut self,
@@ -261,9 +265,12 @@ impl EnrichedSides {
         particles: &[[f64; 2]],
     ) {
         let nnz = rule.shapes.index.len();
-        if self.sides.len() != nnz || self.seen.len() > set.len() {
+        if self.sides.len() != nnz || self.points.len() != rule.len() || self.seen.len() > set.len()
+        {
             self.sides.clear();
             self.sides.resize(nnz, 0);
+            self.points.clear();
+            self.points.resize(rule.len(), false);
             self.seen.clear();
         }
         for c in 0..set.len() {
@@ -278,6 +285,7 @@ impl EnrichedSides {
                 let g = tr.point[k] as usize;
                 let s = set.side(c, particles[j], rule.points[g]);
                 self.sides[tr.entry[k] as usize] = if s > 0.0 { 1 } else { -1 };
+                self.points[g] = true;
             }
             let key = (set.path[c].clone(), set.anchor[c], set.normal[c]);
             if c < self.seen.len() {
@@ -358,7 +366,7 @@ impl Enrichment<'_> {
 
 /// f_q,J = Σ_g S_J(X_g) P_g · (w_g ∇N_J(X_g)) for the cracked particle of
 /// index `c` in `set`, in the fixed order of the transpose; `sides` the
-/// cached S_J(X_g) per table entry ([`EnrichedSides`]) or None.
+/// cached S_J(X_g) per table entry ([`EnrichmentCache::sides`]) or None.
 pub fn enriched_force(
     rule: &IntegrationRule,
     tr: &Transpose,

@@ -423,8 +423,7 @@ impl Explicit {
                 scratch: vec![[0.0; 2]; n],
                 partials: vec![[0.0; 3]; n.div_ceil(CHUNK)],
                 rebuild: (Vec::new(), Vec::new()),
-                enriched_points: (Vec::new(), 0),
-                enriched_sides: Default::default(),
+                enrichment: Default::default(),
             },
             state: State {
                 plastic_work: 0.0,
@@ -481,29 +480,16 @@ impl Explicit {
     fn forces(&mut self) -> Result<(), NumericalFailure> {
         let m = &self.model;
         if let Some(set) = &m.cracks {
-            let (mask, covered) = &mut self.ws.enriched_points;
-            if mask.len() != m.rule.len() || *covered > set.len() {
-                mask.clear();
-                mask.resize(m.rule.len(), false);
-                *covered = 0;
-            }
-            let tr = &m.transpose;
-            for &j in &set.particles[*covered..] {
-                for &g in &tr.point[tr.start[j]..tr.start[j + 1]] {
-                    mask[g as usize] = true;
-                }
-            }
-            *covered = set.len();
             self.ws
-                .enriched_sides
-                .update(&m.rule, tr, set, &m.particles);
+                .enrichment
+                .update(&m.rule, &m.transpose, set, &m.particles);
         }
         let enrichment = m.cracks.as_ref().map(|set| Enrichment {
             set,
             q: &self.state.crack_state.q,
             particles: &m.particles,
-            points: Some(&self.ws.enriched_points.0),
-            sides: Some(&self.ws.enriched_sides.sides),
+            points: Some(&self.ws.enrichment.points),
+            sides: Some(&self.ws.enrichment.sides),
         });
         internal_force(
             &m.rule,
@@ -1112,9 +1098,8 @@ impl Explicit {
             m.transpose.refresh(&m.rule, &all);
         }
         self.thermal.restore(heat)?;
-        // The mask of enriched points is rebuilt at the next force evaluation.
-        self.ws.enriched_points = (Vec::new(), 0);
-        self.ws.enriched_sides = Default::default();
+        // The enriched points and sides are rebuilt at the next force evaluation.
+        self.ws.enrichment = Default::default();
         Ok(())
     }
 }

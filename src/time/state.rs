@@ -105,14 +105,11 @@ pub struct Workspace {
     /// The shape-row rebuild after a crack grows: the rows the new
     /// obstacle cuts, and one row buffer.
     pub rebuild: (Vec<usize>, crate::discretization::mls::ShapeRow),
-    /// The integration points whose rows hold a cracked particle (the only
-    /// ones the enrichment changes), and how many cracked particles the
-    /// mask covers; extended as particles crack, rebuilt when empty (after
-    /// a restore).
-    pub enriched_points: (Vec<bool>, usize),
-    /// The cracked particles' S_J(X_g) per shape-table entry, re-evaluated
-    /// only where the crack geometry changed; emptied after a restore.
-    pub enriched_sides: crate::physics::momentum::EnrichedSides,
+    /// The integration points whose rows hold a cracked particle and the
+    /// cracked particles' S_J(X_g) per shape-table entry, extended as
+    /// particles crack and re-evaluated where a crack's geometry changed;
+    /// emptied after a restore.
+    pub enrichment: crate::physics::momentum::EnrichmentCache,
 }
 
 /// What crack growth changes in the discretisation: the crack set (cracked
