@@ -595,6 +595,7 @@ fn growth_settings(p: &Problem, h: f64) -> crate::fracture::GrowthSettings {
         tensile_strength: f.tensile_strength,
         averaging_radius: f.averaging_radius.unwrap_or(2.0 * h),
         band_strain: f.band_strain,
+        band_onset_strain: f.band_onset_strain,
         radius: f.front_radius * h,
         max_kink: f.max_kink.to_radians(),
         law: match (f.cohesion, f.cohesive_strength, f.fracture_energy) {
@@ -608,7 +609,8 @@ fn growth_settings(p: &Problem, h: f64) -> crate::fracture::GrowthSettings {
         cut: !f.cohesion
             && p.discretization.integration != ps::Integration::Nodal
             && f.enrichment == ps::CrackEnrichment::Particle,
-        band: f.enrichment == ps::CrackEnrichment::Band,
+        band: f.enrichment != ps::CrackEnrichment::Particle,
+        band_shear: f.enrichment == ps::CrackEnrichment::Band,
     }
 }
 
@@ -1225,6 +1227,12 @@ fn fracture_line(
                 ),
                 (None, Some(e)) => format!("loss of stability (mode II where ε̄ᵖ ≥ {e})"),
                 (None, None) => "loss of stability".to_string(),
+            } + &g.band_onset_strain.map_or(String::new(), |e| {
+                format!(", a band starting at a notch where the non-local ε̄ᵖ ≥ {e}")
+            }) + match (g.band, g.band_shear) {
+                (true, true) => ", band enrichment",
+                (true, false) => ", mode-I cracks band-enriched, shear bands on their own particles",
+                _ => "",
             },
             match &g.law {
                 Some(l) => format!("cohesive t_max {:.3e} Pa, G {:.3e} J/m²", l.strength, l.energy()),

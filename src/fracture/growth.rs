@@ -89,6 +89,9 @@ pub struct GrowthSettings {
     /// stability advances a mode-II crack only at points with ε̄ᵖ ≥ ε_c
     /// (None: loss of stability alone).
     pub band_strain: Option<f64>,
+    /// Non-local ε̄ᵖ (over `averaging_radius`) at which a loss of stability
+    /// at a notch tip starts a shear band (None: the local `band_strain`).
+    pub band_onset_strain: Option<f64>,
     /// Front radius [m].
     pub radius: f64,
     /// Largest turn between successive segments [rad].
@@ -100,10 +103,14 @@ pub struct GrowthSettings {
     /// Grown cracks cut the shape functions of their neighbours
     /// (visibility), instead of being seen by the enrichment alone.
     pub cut: bool,
-    /// Band enrichment: every particle whose support the crack path
-    /// crosses is enriched with the step across the path (no cut, no
-    /// dropped point); see [`crate::fracture::cracks`].
+    /// Band enrichment of opening (mode-I) cracks: every particle whose
+    /// support the crack path crosses is enriched with the step across the
+    /// path (no cut, no dropped point); see [`crate::fracture::cracks`].
     pub band: bool,
+    /// Band enrichment of shear bands (mode-II cracks) too; false under
+    /// the mixed representation, where a band is carried by its own
+    /// particles.
+    pub band_shear: bool,
     /// The initiation sites.
     pub sites: Vec<Site>,
 }
@@ -135,6 +142,11 @@ pub struct Crack {
     pub history: Vec<(f64, f64, [f64; 2])>,
     /// Largest windowed tip speed [m/s].
     pub max_speed: f64,
+    /// Started by the principal-stress criterion (else by loss of
+    /// stability); it grows by the criterion that started it (cracking
+    /// rule 5).
+    #[serde(default)]
+    pub by_stress: bool,
 }
 
 impl Crack {
@@ -464,6 +476,7 @@ mod tests {
             modes: [0, 0],
             history,
             max_speed: 0.0,
+            by_stress: false,
         }
     }
 

@@ -118,6 +118,11 @@ pub struct Fracture {
     /// loss of stability alone).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub band_strain: Option<f64>,
+    /// Non-local equivalent plastic strain (averaged over
+    /// `averaging_radius`) at which a loss of stability at a notch tip
+    /// starts a shear band (absent: the local `band_strain`, as for growth).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub band_onset_strain: Option<f64>,
     /// Radius of the crack front, in particle spacings: the uncracked
     /// particles within it of a tip (or a notch tip) are the candidates.
     #[serde(default = "front_radius")]
@@ -158,6 +163,9 @@ pub enum CrackEnrichment {
     Particle,
     /// Every particle whose support the crack path crosses.
     Band,
+    /// Opening (mode-I) cracks as `Band`, shear bands (mode-II cracks) as
+    /// `Particle` (docs/fracture.md, *Mixed representation*).
+    Mixed,
 }
 
 fn front_radius() -> f64 {
@@ -181,6 +189,7 @@ impl Default for Fracture {
             tensile_strength: None,
             averaging_radius: None,
             band_strain: None,
+            band_onset_strain: None,
             front_radius: front_radius(),
             max_kink: max_kink(),
             cohesion: false,

@@ -789,6 +789,9 @@ pub(super) fn check_fracture(
     if let Some(e) = f.band_strain {
         positive(out, "fracture.band_strain", e);
     }
+    if let Some(e) = f.band_onset_strain {
+        positive(out, "fracture.band_onset_strain", e);
+    }
     if !(f.front_radius.is_finite() && (0.5..=5.0).contains(&f.front_radius)) {
         push(
             out,

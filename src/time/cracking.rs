@@ -8,6 +8,7 @@
 //! force evaluation (`Explicit::stages`).
 
 use super::{FailureCause, NumericalFailure, State, Workspace};
+use crate::discretization::Visibility;
 use crate::fracture::growth::segment_direction;
 use crate::fracture::{Crack, Mode};
 use crate::model::Model;
@@ -96,6 +97,66 @@ impl Growth<'_> {
         )))
     }
 
+    /// The history the criteria read: the step's (`hist_new`), or the
+    /// committed one where the step has not written it.
+    fn step_history(&self) -> &[f64] {
+        let hl = self.model.material.history_len();
+        if self.state.hist_new.len() == hl * self.model.rule.len() {
+            &self.state.hist_new
+        } else {
+            &self.state.hist_old
+        }
+    }
+
+    /// The non-local equivalent plastic strain ε̄ᵖ(X_i) (the average of
+    /// [`Self::nonlocal`]; None for a material without one).
+    fn nonlocal_plastic_strain(&self, i: usize) -> Option<f64> {
+        let m = &self.model;
+        let hl = m.material.history_len();
+        if hl == 0 {
+            return None;
+        }
+        let hist = self.step_history();
+        let e = self.nonlocal(i, |g| {
+            [m.material
+                .equivalent_plastic_strain(&hist[g * hl..(g + 1) * hl])
+                .unwrap_or(0.0)]
+        })?;
+        Some(e[0])
+    }
+
+    /// The non-local average v̄(X_i) = Σ_k ω_k v_k / Σ_k ω_k of a point
+    /// field over the particles k within the averaging radius R of X_i,
+    /// v_k the lumped projection of the point values on k and
+    /// ω_k = exp(−2|X_k − X_i|²/R²). None where no particle contributes.
+    fn nonlocal<const K: usize>(&self, i: usize, value: impl Fn(usize) -> [f64; K]) -> Option<[f64; K]> {
+        let m = &self.model;
+        let x = m.particles[i];
+        let r = m.growth.as_ref()?.averaging_radius;
+        let (mut acc, mut wsum) = ([0.0; K], 0.0);
+        m.grid.for_each_candidate(x, r, |k| {
+            let y = m.particles[k];
+            let d2 = (y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2);
+            if d2 > r * r {
+                return;
+            }
+            // Only material X_i sees: not across a notch or a hole.
+            if let Some(body) = &m.body {
+                if body.near_boundary(x, r) && !body.visible(x, y) {
+                    return;
+                }
+            }
+            if let Some(v) = m.transpose.lumped_average(&m.rule, k, &value) {
+                let w = (-2.0 * d2 / (r * r)).exp();
+                for c in 0..K {
+                    acc[c] += w * v[c];
+                }
+                wsum += w;
+            }
+        });
+        (wsum > 0.0).then(|| acc.map(|a| a / wsum))
+    }
+
     /// The principal-stress criterion at particle i, on the non-local stress
     /// σ̄(X_i) = Σ_k ω_k s_k / Σ_k ω_k over the particles k within the
     /// averaging radius R (`fracture.averaging_radius`, default 2h), s_k
@@ -109,32 +170,12 @@ impl Growth<'_> {
     fn tensile(&self, i: usize) -> Option<(f64, [f64; 2], Mode)> {
         let m = &self.model;
         let sc = m.growth.as_ref()?.tensile_strength?;
-        let x = m.particles[i];
-        let r = m.growth.as_ref()?.averaging_radius;
-        let (mut acc, mut wsum) = ([0.0; 7], 0.0);
-        m.grid.for_each_candidate(x, r, |k| {
-            let y = m.particles[k];
-            let d2 = (y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2);
-            if d2 > r * r {
-                return;
-            }
-            let v = m.transpose.lumped_average(&m.rule, k, |g| {
-                let s = self.state.points.out[g].cauchy;
-                let f = self.state.points.f[g];
-                [s[0], 0.5 * (s[1] + s[2]), s[3], f[0], f[1], f[2], f[3]]
-            });
-            if let Some(v) = v {
-                let w = (-2.0 * d2 / (r * r)).exp();
-                for c in 0..7 {
-                    acc[c] += w * v[c];
-                }
-                wsum += w;
-            }
-        });
-        if wsum <= 0.0 {
-            return None;
-        }
-        let [sxx, sxy, syy, f0, f1, f2, f3] = acc.map(|a| a / wsum);
+        let [sxx, sxy, syy, f0, f1, f2, f3] = self.nonlocal(i, |g| {
+            let s = self.state.points.out[g].cauchy;
+            let f = self.state.points.f[g];
+            [s[0], 0.5 * (s[1] + s[2]), s[3], f[0], f[1], f[2], f[3]]
+        })?;
+
         // σ̄₁ and its direction e₁ (current configuration).
         let c = 0.5 * (sxx + syy);
         let rr = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
@@ -211,6 +252,8 @@ impl Growth<'_> {
             let mut candidates = Vec::new();
             m.grid
                 .for_each_candidate(front.point, gs.radius, |i| candidates.push(i));
+            // A crack grows by the criterion that started it (rule 5).
+            let by_stress = front.crack.map(|(ci, _, _)| self.state.grown[ci].by_stress);
             for i in candidates {
                 let x = m.particles[i];
                 let d = [x[0] - front.point[0], x[1] - front.point[1]];
@@ -255,8 +298,12 @@ impl Growth<'_> {
                     if (xg[0] - x[0]).powi(2) + (xg[1] - x[1]).powi(2) > near * near {
                         continue;
                     }
+                    if by_stress == Some(true) {
+                        break;
+                    }
                     if let Some(hit) = self.stability_loss(g, front_dir)? {
-                        if hit.2 == Mode::II && !self.band_formed(g) {
+                        let onset = front.crack.is_none() && gs.band_onset_strain.is_some();
+                        if hit.2 == Mode::II && !onset && !self.band_formed(g) {
                             continue;
                         }
                         if found.is_none_or(|f: (f64, [f64; 2], Mode)| hit.0 > f.0) {
@@ -264,7 +311,16 @@ impl Growth<'_> {
                         }
                     }
                 }
-                let hit = if walk {
+                // At a notch tip, with an onset strain: a shear band starts
+                // where the non-local ε̄ᵖ has reached it.
+                if let (None, Some(eo), Some((_, _, Mode::II))) =
+                    (front.crack, gs.band_onset_strain, found)
+                {
+                    if self.nonlocal_plastic_strain(i).is_none_or(|e| e < eo) {
+                        found = None;
+                    }
+                }
+                let hit = if walk || by_stress == Some(false) {
                     found
                 } else {
                     found.or_else(|| self.tensile(i))
@@ -325,6 +381,7 @@ impl Growth<'_> {
                         modes: [0, 0],
                         history: Vec::new(),
                         max_speed: 0.0,
+                        by_stress: c.score < 10.0,
                     });
                     self.state.grown.len() - 1
                 }
@@ -344,7 +401,12 @@ impl Growth<'_> {
             // interpenetrate (the 50 m/s Kalthoff run blows up).
             let cuts = gs.cut && c.mode == Mode::I;
             let obstacle = [prev, x];
-            if gs.band {
+            let band = if self.state.grown[crack_index].mode == Mode::I {
+                gs.band
+            } else {
+                gs.band_shear
+            };
+            if band {
                 // Band enrichment: the particle is a vertex of the crack
                 // path; the particles whose supports the path now crosses
                 // are enriched (`enrich_band`), none is cut.
@@ -411,11 +473,7 @@ impl Growth<'_> {
             return true;
         };
         let hl = m.material.history_len();
-        let hist = if self.state.hist_new.len() == hl * m.rule.len() {
-            &self.state.hist_new
-        } else {
-            &self.state.hist_old
-        };
+        let hist = self.step_history();
         hl > 0
             && m.material
                 .equivalent_plastic_strain(&hist[g * hl..(g + 1) * hl])
