@@ -324,6 +324,8 @@ macro_rules! regression {
 regression!(
     kalthoff_winkler,
     kalthoff_winkler_elastic,
+    kalthoff_winkler_full,
+    kalthoff_winkler_full_50,
     kalthoff_winkler_high,
     kalthoff_winkler_impactor,
     zhou_single_notch,
