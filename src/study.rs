@@ -734,7 +734,77 @@ fn write_results(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(), Stu
     cost_chart
         .write(&out.join("cost"))
         .map_err(StudyError::Output)?;
-    Ok(())
+    crack_speed_chart(study, out, rows)
+}
+
+/// crack_speed.svg/.png of a study whose runs grew cracks: the tip speed
+/// against time of every crack of every run (its cracks.csv), one series
+/// per run and crack, labelled by the run's varied values (the analogue
+/// of the source paper's Fig. 4 when the study varies the model). Not
+/// written when no run has a crack speed.
+fn crack_speed_chart(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(), StudyError> {
+    let mut series = Vec::new();
+    let mut t_end: f64 = 0.0;
+    for (k, r) in rows.iter().enumerate() {
+        let Ok(text) = std::fs::read_to_string(out.join(format!("run_{k:03}")).join("cracks.csv"))
+        else {
+            continue;
+        };
+        let label = study
+            .vary
+            .iter()
+            .zip(&r.values)
+            .map(|(v, x)| format!("{}={x}", v.key))
+            .collect::<Vec<_>>()
+            .join(" ");
+        // time,crack,tip_x,tip_y,length,speed
+        let mut by_crack: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
+        for line in text.lines().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            let (Some(t), Some(c), Some(v)) = (
+                f.first().and_then(|x| x.parse::<f64>().ok()),
+                f.get(1),
+                f.get(5).and_then(|x| x.parse::<f64>().ok()),
+            ) else {
+                continue;
+            };
+            t_end = t_end.max(t * 1e6);
+            if !v.is_finite() {
+                continue;
+            }
+            match by_crack.iter_mut().find(|e| e.0 == *c) {
+                Some(e) => e.1.push((t * 1e6, v)),
+                None => by_crack.push((c.to_string(), vec![(t * 1e6, v)])),
+            }
+        }
+        let several = by_crack.len() > 1;
+        for (c, points) in by_crack {
+            series.push(Series {
+                label: if several {
+                    format!("{label} crack {c}")
+                } else {
+                    label.clone()
+                },
+                points,
+            });
+        }
+    }
+    if series.is_empty() {
+        return Ok(());
+    }
+    Chart {
+        title: format!("{}: crack tip speed", study.title),
+        x_label: "time [µs]".into(),
+        y_label: "tip speed [m/s]".into(),
+        log_x: false,
+        log_y: false,
+        series,
+        lines: Vec::new(),
+        x_span: Some((0.0, t_end)),
+        x_names: Vec::new(),
+    }
+    .write(&out.join("crack_speed"))
+    .map_err(StudyError::Output)
 }
 
 /// Peak resident memory of this process [bytes] (Linux `VmHWM`; 0 elsewhere).

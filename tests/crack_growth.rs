@@ -292,3 +292,96 @@ fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis_arrests() 
         );
     }
 }
+
+/// The source paper's central claim (Wang 2015, after Kalthoff & Winkler
+/// 1987): one model gives a brittle mode-I crack at low impact speed and a
+/// ductile mode-II band at high speed, with no switch on the failure mode.
+/// problems/kalthoff_winkler_full.toml (provisional C300 Johnson–Cook,
+/// adiabatic heating, the cohesive law, loss of stability and one
+/// non-local tensile criterion) at 1 mm, run as shipped (16.5 m/s, the
+/// whole 120 µs) and with only the edge velocity raised to 50 m/s (90 µs).
+///
+/// At 16.5 m/s: a crack started by the stress criterion, every particle
+/// mode I, at 70° ± 5° at 10 mm (the experiment's angle), reaching the top
+/// edge (y ≥ 99 of 100 mm: across the plate), below the Rayleigh speed at
+/// every growth event, no integration point dropped. At 50 m/s: a band
+/// started by loss of stability, every particle mode II, within 15° of
+/// the notch axis, arrested (no growth in the last 10 µs), below c_s. The
+/// energy balance with heating and cohesion holds within 2% in both. The
+/// check can fail: without `band_onset_strain` (the local band strain at
+/// the notch too) the 50 m/s plate cracks in mode I, the stress criterion
+/// being met first (docs/validation.md, "The paper's full model").
+#[test]
+fn wang_2015_one_kalthoff_model_cracks_at_low_speed_and_bands_at_high_speed() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/problems/kalthoff_winkler_full.toml"
+    );
+    let p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(p.particles.spacing, 1.0e-3);
+    let edge_speed = |p: &mut Problem, v: Option<f64>| -> f64 {
+        match &mut p.boundary[0].kind {
+            cpm::problem::schema::BoundaryKind::Velocity { velocity, .. } => {
+                if let Some(v) = v {
+                    *velocity = [v, 0.0];
+                }
+                velocity[0]
+            }
+            k => panic!("the impacted edge is {k:?}"),
+        }
+    };
+    let mut p = p;
+    assert_eq!(edge_speed(&mut p, None), 16.5);
+    let (s, worst) = run_with_balance(&p);
+    let (c, angle) = the_crack(&s);
+    assert!(
+        worst <= 0.02,
+        "16.5 m/s: energy balance {worst:.3e} of the input"
+    );
+    assert!(c.by_stress, "16.5 m/s: started by loss of stability");
+    assert_eq!(c.mode, cpm::fracture::Mode::I);
+    assert_eq!(c.modes[1], 0, "16.5 m/s: mode II particles in the crack");
+    assert!(
+        (angle - 70.0).abs() <= 5.0,
+        "16.5 m/s: angle {angle:.1} deg"
+    );
+    assert!(
+        c.tip[1] >= 0.099,
+        "16.5 m/s: the crack stopped at y = {:.1} mm",
+        c.tip[1] * 1e3
+    );
+    assert_eq!(s.state.rebuilt.dropped, 0, "dropped integration points");
+    let (lambda, mu) = s.model.material.lame();
+    let rho = s.model.material.density();
+    let nu = lambda / (2.0 * (lambda + mu));
+    let cs = (mu / rho).sqrt();
+    // Viktorov's approximation of c_R, within 0.5% for 0 ≤ ν ≤ 0.5.
+    let cr = cs * (0.862 + 1.14 * nu) / (1.0 + nu);
+    for h in &c.history {
+        let v = c.speed(h.0, p.fracture.speed_window);
+        assert!(v.is_nan() || v < cr, "crack speed {v:.0} m/s above c_R");
+    }
+
+    edge_speed(&mut p, Some(50.0));
+    p.time.end = 90.0e-6;
+    let (s, worst) = run_with_balance(&p);
+    let (c, angle) = the_crack(&s);
+    assert!(
+        worst <= 0.02,
+        "50 m/s: energy balance {worst:.3e} of the input"
+    );
+    assert!(!c.by_stress, "50 m/s: started by the stress criterion");
+    assert_eq!(c.mode, cpm::fracture::Mode::II);
+    assert_eq!(c.modes[0], 0, "50 m/s: mode I particles in the band");
+    assert!(angle.abs() <= 15.0, "50 m/s: angle {angle:.1} deg");
+    let last = c.history.last().expect("a grown band has events").0;
+    assert!(
+        last < s.state.time - 10.0e-6,
+        "the band still grew at {:.1} us",
+        last * 1e6
+    );
+    for h in &c.history {
+        let v = c.speed(h.0, p.fracture.speed_window);
+        assert!(v.is_nan() || v < cs, "band speed {v:.0} m/s above c_s");
+    }
+}

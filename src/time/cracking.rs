@@ -129,7 +129,11 @@ impl Growth<'_> {
     /// field over the particles k within the averaging radius R of X_i,
     /// v_k the lumped projection of the point values on k and
     /// ω_k = exp(−2|X_k − X_i|²/R²). None where no particle contributes.
-    fn nonlocal<const K: usize>(&self, i: usize, value: impl Fn(usize) -> [f64; K]) -> Option<[f64; K]> {
+    fn nonlocal<const K: usize>(
+        &self,
+        i: usize,
+        value: impl Fn(usize) -> [f64; K],
+    ) -> Option<[f64; K]> {
         let m = &self.model;
         let x = m.particles[i];
         let r = m.growth.as_ref()?.averaging_radius;
