@@ -597,6 +597,7 @@ fn growth_settings(p: &Problem, h: f64) -> crate::fracture::GrowthSettings {
         band_strain: f.band_strain,
         band_onset_strain: f.band_onset_strain,
         radius: f.front_radius * h,
+        notch_radius: f.notch_radius.unwrap_or(f.front_radius) * h,
         max_kink: f.max_kink.to_radians(),
         law: match (f.cohesion, f.cohesive_strength, f.fracture_energy) {
             (true, Some(t), Some(g)) => Some(crate::fracture::CohesiveLaw::from_energy(t, g)),

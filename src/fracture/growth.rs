@@ -94,6 +94,8 @@ pub struct GrowthSettings {
     pub band_onset_strain: Option<f64>,
     /// Front radius [m].
     pub radius: f64,
+    /// Front radius at a notch tip [m].
+    pub notch_radius: f64,
     /// Largest turn between successive segments [rad].
     pub max_kink: f64,
     /// Cohesive law (None: traction-free cracks, contact only).

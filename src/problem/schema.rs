@@ -127,6 +127,10 @@ pub struct Fracture {
     /// particles within it of a tip (or a notch tip) are the candidates.
     #[serde(default = "front_radius")]
     pub front_radius: f64,
+    /// Radius of the front at a notch tip, in particle spacings (absent:
+    /// `front_radius`): the candidates for a crack's first particle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub notch_radius: Option<f64>,
     /// Largest turn of a new segment against the tip segment it grows
     /// from [degrees] (orientation continuity).
     #[serde(default = "max_kink")]
@@ -191,6 +195,7 @@ impl Default for Fracture {
             band_strain: None,
             band_onset_strain: None,
             front_radius: front_radius(),
+            notch_radius: None,
             max_kink: max_kink(),
             cohesion: false,
             cohesive_strength: None,

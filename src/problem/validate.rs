@@ -792,6 +792,16 @@ pub(super) fn check_fracture(
     if let Some(e) = f.band_onset_strain {
         positive(out, "fracture.band_onset_strain", e);
     }
+    if let Some(r) = f.notch_radius {
+        if !(r.is_finite() && (0.5..=5.0).contains(&r)) {
+            push(
+                out,
+                "fracture.notch_radius",
+                "must be between 0.5 and 5 particle spacings",
+                fmt_num(r),
+            );
+        }
+    }
     if !(f.front_radius.is_finite() && (0.5..=5.0).contains(&f.front_radius)) {
         push(
             out,

@@ -254,8 +254,13 @@ impl Growth<'_> {
         for (k, front) in fronts.iter().enumerate() {
             let mut best: Option<Candidate> = None;
             let mut candidates = Vec::new();
+            let radius = if front.crack.is_some() {
+                gs.radius
+            } else {
+                gs.notch_radius
+            };
             m.grid
-                .for_each_candidate(front.point, gs.radius, |i| candidates.push(i));
+                .for_each_candidate(front.point, radius, |i| candidates.push(i));
             // A crack grows by the criterion that started it (rule 5).
             let by_stress = front.crack.map(|(ci, _, _)| self.state.grown[ci].by_stress);
             for i in candidates {
@@ -269,7 +274,7 @@ impl Growth<'_> {
                     set.crack_of[i] != u32::MAX
                 };
                 if taken
-                    || d[0] * d[0] + d[1] * d[1] > gs.radius * gs.radius
+                    || d[0] * d[0] + d[1] * d[1] > radius * radius
                     || chosen.iter().any(|(_, c)| c.particle == i)
                 {
                     continue;
