@@ -30,6 +30,8 @@ struct Candidate {
     score: f64,
     normal: [f64; 2],
     mode: Mode,
+    /// Met the principal-stress criterion (else loss of stability).
+    by_stress: bool,
 }
 
 fn unit(v: [f64; 2]) -> [f64; 2] {
@@ -138,6 +140,7 @@ impl Growth<'_> {
         let x = m.particles[i];
         let r = m.growth.as_ref()?.averaging_radius;
         let (mut acc, mut wsum) = ([0.0; K], 0.0);
+        let body = m.body.as_ref().filter(|b| b.near_boundary(x, r));
         m.grid.for_each_candidate(x, r, |k| {
             let y = m.particles[k];
             let d2 = (y[0] - x[0]).powi(2) + (y[1] - x[1]).powi(2);
@@ -145,10 +148,8 @@ impl Growth<'_> {
                 return;
             }
             // Only material X_i sees: not across a notch or a hole.
-            if let Some(body) = &m.body {
-                if body.near_boundary(x, r) && !body.visible(x, y) {
-                    return;
-                }
+            if body.is_some_and(|b| !b.visible(x, y)) {
+                return;
             }
             if let Some(v) = m.transpose.lumped_average(&m.rule, k, &value) {
                 let w = (-2.0 * d2 / (r * r)).exp();
@@ -301,14 +302,17 @@ impl Growth<'_> {
                 // 0.75 h, then the (non-local) principal stress.
                 let tr = &m.transpose;
                 let mut found = None;
-                for e in tr.start[i]..tr.start[i + 1] {
+                // A crack the stress criterion started reads no stability.
+                let points = if by_stress == Some(true) {
+                    0..0
+                } else {
+                    tr.start[i]..tr.start[i + 1]
+                };
+                for e in points {
                     let g = tr.point[e] as usize;
                     let xg = m.rule.points[g];
                     if (xg[0] - x[0]).powi(2) + (xg[1] - x[1]).powi(2) > near * near {
                         continue;
-                    }
-                    if by_stress == Some(true) {
-                        break;
                     }
                     if let Some(hit) = self.stability_loss(g, front_dir)? {
                         let onset = front.crack.is_none() && gs.band_onset_strain.is_some();
@@ -330,17 +334,20 @@ impl Growth<'_> {
                     }
                 }
                 let hit = if walk || by_stress == Some(false) {
-                    found
+                    found.map(|f| (f, false))
                 } else {
-                    found.or_else(|| self.tensile(i))
+                    found
+                        .map(|f| (f, false))
+                        .or_else(|| self.tensile(i).map(|f| (f, true)))
                 };
-                if let Some((score, normal, mode)) = hit {
+                if let Some(((score, normal, mode), stress)) = hit {
                     if best.as_ref().is_none_or(|b| score > b.score) {
                         best = Some(Candidate {
                             particle: i,
                             score,
                             normal,
                             mode,
+                            by_stress: stress,
                         });
                     }
                 }
@@ -390,7 +397,7 @@ impl Growth<'_> {
                         modes: [0, 0],
                         history: Vec::new(),
                         max_speed: 0.0,
-                        by_stress: c.score < 10.0,
+                        by_stress: c.by_stress,
                     });
                     self.state.grown.len() - 1
                 }
