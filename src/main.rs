@@ -161,7 +161,16 @@ fn resume_command(file: &std::path::Path, set: &[String], dir: &std::path::Path)
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match dispatch(cli.command) {
+    // The whole command runs inside the thread pool (RAYON_NUM_THREADS
+    // threads, default one per core): the parallel loops of every step are
+    // then split from a worker, which takes its share itself, instead of
+    // being injected from the main thread and waited for (a futex wake-up
+    // and a sleep per loop, 8% of a one-thread run of the Kalthoff plate).
+    let result = match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(|| dispatch(cli.command)),
+        Err(_) => dispatch(cli.command),
+    };
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("cpm: error: {e}");
