@@ -671,12 +671,7 @@ fn write_results(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(), Stu
             Some(x) if all_numeric => x,
             _ => names.iter().position(|n| *n == r.values[0]).unwrap_or(0) as f64,
         };
-        let rest = study.vary[1..]
-            .iter()
-            .zip(&r.values[1..])
-            .map(|(v, x)| format!("{}={x}", v.key))
-            .collect::<Vec<_>>()
-            .join(" ");
+        let rest = assignments(&study.vary[1..], &r.values[1..]);
         let label = if rest.is_empty() {
             study.quantity.clone()
         } else {
@@ -737,6 +732,16 @@ fn write_results(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(), Stu
     crack_speed_chart(study, out, rows)
 }
 
+/// A run's varied values as `key=value` pairs separated by spaces (the
+/// charts' series labels).
+fn assignments(vary: &[Vary], values: &[String]) -> String {
+    vary.iter()
+        .zip(values)
+        .map(|(v, x)| format!("{}={x}", v.key))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// crack_speed.svg/.png of a study whose runs grew cracks: the tip speed
 /// against time of every crack of every run (its cracks.csv), one series
 /// per run and crack, labelled by the run's varied values (the analogue
@@ -750,13 +755,7 @@ fn crack_speed_chart(study: &Study, out: &Path, rows: &[StudyRow]) -> Result<(),
         else {
             continue;
         };
-        let label = study
-            .vary
-            .iter()
-            .zip(&r.values)
-            .map(|(v, x)| format!("{}={x}", v.key))
-            .collect::<Vec<_>>()
-            .join(" ");
+        let label = assignments(&study.vary, &r.values);
         // time,crack,tip_x,tip_y,length,speed
         let mut by_crack: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
         for line in text.lines().skip(1) {

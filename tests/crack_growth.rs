@@ -11,12 +11,16 @@
 use cpm::problem::schema::{Impactor, Problem};
 use cpm::time::Explicit;
 
+/// A shipped problem file, loaded as `cpm run` would.
+fn shipped(file: &str) -> Problem {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("problems")
+        .join(file);
+    cpm::problem::load(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
 fn kalthoff(spacing: f64, end: f64, strength: f64) -> Problem {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/problems/kalthoff_winkler.toml"
-    );
-    let mut p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let mut p = shipped("kalthoff_winkler.toml");
     p.particles.spacing = spacing;
     p.time.end = end;
     p.fracture.tensile_strength = Some(strength);
@@ -252,11 +256,7 @@ fn belytschko_1994_rebuilt_rows_keep_linear_consistency() {
 /// to 3 230 m/s (docs/validation.md).
 #[test]
 fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis_arrests() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/problems/kalthoff_winkler_high.toml"
-    );
-    let p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let p = shipped("kalthoff_winkler_high.toml");
     assert_eq!(p.particles.spacing, 1.0e-3);
     let (s, worst) = run_with_balance(&p);
     let (c, angle) = the_crack(&s);
@@ -313,11 +313,7 @@ fn kalthoff_winkler_1987_high_speed_mode_ii_band_along_the_notch_axis_arrests() 
 /// being met first (docs/validation.md, "The paper's full model").
 #[test]
 fn wang_2015_one_kalthoff_model_cracks_at_low_speed_and_bands_at_high_speed() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/problems/kalthoff_winkler_full.toml"
-    );
-    let p = cpm::problem::load(std::path::Path::new(path)).unwrap_or_else(|e| panic!("{e}"));
+    let mut p = shipped("kalthoff_winkler_full.toml");
     assert_eq!(p.particles.spacing, 1.0e-3);
     let edge_speed = |p: &mut Problem, v: Option<f64>| -> f64 {
         match &mut p.boundary[0].kind {
@@ -330,7 +326,6 @@ fn wang_2015_one_kalthoff_model_cracks_at_low_speed_and_bands_at_high_speed() {
             k => panic!("the impacted edge is {k:?}"),
         }
     };
-    let mut p = p;
     assert_eq!(edge_speed(&mut p, None), 16.5);
     let (s, worst) = run_with_balance(&p);
     let (c, angle) = the_crack(&s);

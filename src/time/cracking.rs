@@ -302,6 +302,12 @@ impl Growth<'_> {
                 // 0.75 h, then the (non-local) principal stress.
                 let tr = &m.transpose;
                 let mut found = None;
+                // At a notch tip, with an onset strain, a mode-II loss of
+                // stability starts a band where the non-local ε̄ᵖ has
+                // reached it (read once per candidate); elsewhere where the
+                // point's own ε̄ᵖ has reached the band strain.
+                let onset = gs.band_onset_strain.filter(|_| front.crack.is_none());
+                let mut onset_met = None;
                 // A crack the stress criterion started reads no stability.
                 let points = if by_stress == Some(true) {
                     0..0
@@ -315,22 +321,20 @@ impl Growth<'_> {
                         continue;
                     }
                     if let Some(hit) = self.stability_loss(g, front_dir)? {
-                        let onset = front.crack.is_none() && gs.band_onset_strain.is_some();
-                        if hit.2 == Mode::II && !onset && !self.band_formed(g) {
-                            continue;
+                        if hit.2 == Mode::II {
+                            let formed = match onset {
+                                Some(eo) => *onset_met.get_or_insert_with(|| {
+                                    self.nonlocal_plastic_strain(i).is_some_and(|e| e >= eo)
+                                }),
+                                None => self.band_formed(g),
+                            };
+                            if !formed {
+                                continue;
+                            }
                         }
                         if found.is_none_or(|f: (f64, [f64; 2], Mode)| hit.0 > f.0) {
                             found = Some(hit);
                         }
-                    }
-                }
-                // At a notch tip, with an onset strain: a shear band starts
-                // where the non-local ε̄ᵖ has reached it.
-                if let (None, Some(eo), Some((_, _, Mode::II))) =
-                    (front.crack, gs.band_onset_strain, found)
-                {
-                    if self.nonlocal_plastic_strain(i).is_none_or(|e| e < eo) {
-                        found = None;
                     }
                 }
                 let hit = if walk || by_stress == Some(false) {
