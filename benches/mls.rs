@@ -1,5 +1,6 @@
 //! Cost of one MLS shape-function row (neighbour walk, weights, the 3×3
-//! moment matrix and its inverse, N and ∇N): `cargo bench --bench mls`.
+//! moment matrix and its inverse — 6×6 and its Cholesky factor with the
+//! quadratic basis — N and ∇N): `cargo bench --bench mls`.
 //! One thread, `shape_row` called for every point of a 2×2 Gauss rule on a
 //! regular 200 × 200 particle grid, best of five rounds; the set-up cost
 //! that `build_table` spreads over the threads.
@@ -8,7 +9,7 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use cpm::discretization::mls::ShapeRow;
-use cpm::discretization::{shape_row, CellGrid, MlsParams, SupportShape, Unobstructed};
+use cpm::discretization::{shape_row, Basis, CellGrid, MlsParams, SupportShape, Unobstructed};
 
 fn main() {
     let n = 200;
@@ -26,16 +27,20 @@ fn main() {
             }
         }
     }
-    println!("| support | ρ / h | points | ns per row (best of 5) |");
-    println!("|---|---|---|---|");
-    for (name, shape, dil) in [
-        ("circular", SupportShape::Circular, 1.6),
-        ("circular", SupportShape::Circular, 2.5),
-        ("rectangular", SupportShape::Rectangular, 1.6),
+    println!("| support | basis | ρ / h | points | entries per row | ns per row (best of 5) |");
+    println!("|---|---|---|---|---|---|");
+    for (name, shape, dil, basis) in [
+        ("circular", SupportShape::Circular, 1.6, Basis::Linear),
+        ("circular", SupportShape::Circular, 2.0, Basis::Linear),
+        ("circular", SupportShape::Circular, 2.5, Basis::Linear),
+        ("circular", SupportShape::Circular, 3.0, Basis::Linear),
+        ("circular", SupportShape::Circular, 3.0, Basis::Quadratic),
+        ("rectangular", SupportShape::Rectangular, 1.6, Basis::Linear),
     ] {
         let params = MlsParams {
             shape,
             rho: dil * h,
+            basis,
         };
         let grid = CellGrid::new(&particles, params.rho);
         let mut row = ShapeRow::new();
@@ -56,6 +61,10 @@ fn main() {
             }
             best = best.min(t0.elapsed().as_nanos() as f64 / points.len() as f64);
         }
-        println!("| {name} | {dil} | {} | {best:.1} |", points.len());
+        println!(
+            "| {name} | {basis:?} | {dil} | {} | {} | {best:.1} |",
+            points.len(),
+            row.len()
+        );
     }
 }

@@ -131,8 +131,9 @@ impl crate::solver::newton::QuasiStaticSystem for Model {
     /// The rows of B from the model's collocated constraints: the
     /// quasi-static rows when the scene has a preload phase, else the
     /// scene's rows (their values read as displacements at λ = 1); a row
-    /// of particle J in direction a is (2I + i, N_I(X_J) a_i) over J's
-    /// nodal shape row.
+    /// of particle J in direction a is (2I + i, c_I a_i) with
+    /// c_I = N_I(X_J) over J's nodal shape row (collocation) or the row's
+    /// integrated weights.
     fn constraint_rows(&self) -> (Vec<Vec<(usize, f64)>>, Vec<f64>) {
         let nodal = &self.nodal;
         let rows = self
@@ -143,11 +144,10 @@ impl crate::solver::newton::QuasiStaticSystem for Model {
         let mut g_bar = Vec::with_capacity(rows.len());
         for r in rows {
             let mut row = Vec::new();
-            for e in nodal.range(r.particle) {
-                let i = nodal.index[e] as usize;
+            for (i, n) in r.entries(nodal) {
                 for (c, &a) in r.dir.iter().enumerate() {
                     if a != 0.0 {
-                        row.push((2 * i + c, nodal.n[e] * a));
+                        row.push((2 * i as usize + c, n * a));
                     }
                 }
             }

@@ -9,8 +9,8 @@
 //! can block a support.
 
 use crate::discretization::{
-    build_table, gauss_rule, nodal_rule, quadrature::CellBoundary, CellGrid, MlsError, MlsParams,
-    Region, SupportShape, Unobstructed, Visibility,
+    build_table, gauss_rule, nodal_rule, quadrature::CellBoundary, shape_row, Basis, CellGrid,
+    MlsError, MlsParams, Region, SupportShape, Unobstructed, Visibility,
 };
 use crate::geometry::{self, Domain, GeometryError};
 use crate::material::johnson_cook::ParameterError;
@@ -477,6 +477,7 @@ pub fn constraint_rows(
                     value,
                     profile,
                     source: b,
+                    weights: None,
                 });
             }
         }
@@ -504,6 +505,7 @@ pub fn constraint_rows(
                 value: 0.0,
                 profile: Profile::Ramp(0.0),
                 source: p.boundary.len() + s,
+                weights: None,
             });
         }
     }
@@ -827,6 +829,10 @@ fn support(p: &Problem, particles: &[[f64; 2]], h: f64) -> (MlsParams, CellGrid)
             ps::Support::Rectangular => SupportShape::Rectangular,
         },
         rho: d.dilation * h,
+        basis: match d.basis {
+            ps::MlsBasis::Linear => Basis::Linear,
+            ps::MlsBasis::Quadratic => Basis::Quadratic,
+        },
     };
     let grid = CellGrid::new(particles, mls.rho);
     (mls, grid)
@@ -834,8 +840,12 @@ fn support(p: &Problem, particles: &[[f64; 2]], h: f64) -> (MlsParams, CellGrid)
 
 /// Whether the body can block a support (so the visibility test runs):
 /// `geometry.notches` or `geometry.holes` are present, or the outer
-/// boundary is not convex.
+/// boundary is not convex; never with `discretization.visibility =
+/// "cracks"`.
 fn obstructed(p: &Problem, dom: &Domain) -> bool {
+    if p.discretization.visibility == ps::VisibilityKind::Cracks {
+        return false;
+    }
     !p.geometry.notches.is_empty() || !p.geometry.holes.is_empty() || !is_convex(dom.outer())
 }
 
@@ -978,6 +988,15 @@ fn loads(
         )?)),
         None => None,
     };
+    let (rows, quasi_static_rows) = match p.discretization.constraints {
+        ps::ConstraintKind::Collocated => (rows, quasi_static_rows),
+        ps::ConstraintKind::Integrated => (
+            integrate_rows(p, rows, s)?,
+            quasi_static_rows
+                .map(|r| integrate_rows(p, r, s))
+                .transpose()?,
+        ),
+    };
     let (constraints, redundant) =
         Constraints::new(rows, nodal, mass).map_err(BuildError::Factor)?;
     Ok(Loads {
@@ -986,6 +1005,100 @@ fn loads(
         redundant,
         quasi_static_rows,
     })
+}
+
+/// Integrated constraint rows (`discretization.constraints =
+/// "integrated"`): the rows of each condition's particles, ordered along
+/// its line (the segment of a `boundary` entry, the plane of a `symmetry`
+/// entry), get the coefficients
+///
+/// ```text
+/// c_JI = ∫ ψ_J N_I ds / ∫ ψ_J ds,
+/// ```
+///
+/// ψ_J the piecewise-linear hat on the line's particles (1 at X_J, 0 at its
+/// neighbours), so the row says that the ψ_J-weighted mean of a · v along
+/// the line is the prescribed value. This is the Lagrange-multiplier method
+/// with the multiplier interpolated along the boundary (Belytschko, Lu &
+/// Gu 1994): the multiplier space holds the constants, so a uniform
+/// reaction is represented exactly and the discrete solution of a linear
+/// patch reproduces it, which collocation (c_JI = N_I(X_J)) does not where
+/// a constrained line ends at a free edge. Two particles of a line farther
+/// apart than 2h are not neighbours (a hole or notch interrupts the line);
+/// a particle with no neighbour keeps its collocation row. The integrals
+/// use the traction loads' rule (two Gauss points per piece of at most h/2).
+/// A value that varies along the line (`velocity_end`) is still read at
+/// the particle (exact for a constant value).
+fn integrate_rows(
+    p: &Problem,
+    mut rows: Vec<ConstraintRow>,
+    s: &Shapes,
+) -> Result<Vec<ConstraintRow>, BuildError> {
+    use crate::physics::traction::segment_quadrature;
+    let tangent = |source: usize| -> [f64; 2] {
+        if source < p.boundary.len() {
+            let seg = p.boundary[source].segment;
+            unit([seg[1][0] - seg[0][0], seg[1][1] - seg[0][1]])
+        } else {
+            let n = unit(p.geometry.symmetry[source - p.boundary.len()].normal);
+            [-n[1], n[0]]
+        }
+    };
+    let mut sources: Vec<usize> = rows.iter().map(|r| r.source).collect();
+    sources.sort_unstable();
+    sources.dedup();
+    let mut weights: std::collections::BTreeMap<(usize, usize), Vec<(u32, f64)>> =
+        Default::default();
+    let mut row = Vec::new();
+    for src in sources {
+        let t = tangent(src);
+        let mut on: Vec<usize> = rows
+            .iter()
+            .filter(|r| r.source == src)
+            .map(|r| r.particle)
+            .collect();
+        let x = |i: usize| s.particles[i];
+        let along = |i: usize| x(i)[0] * t[0] + x(i)[1] * t[1];
+        on.sort_by(|&a, &b| along(a).total_cmp(&along(b)));
+        on.dedup();
+        for (k, &j) in on.iter().enumerate() {
+            let near = |o: Option<&usize>| {
+                o.copied()
+                    .filter(|&i| geometry::dist(x(i), x(j)) <= 2.0 * s.h)
+            };
+            let prev = if k > 0 { near(on.get(k - 1)) } else { None };
+            let next = near(on.get(k + 1));
+            if prev.is_none() && next.is_none() {
+                continue;
+            }
+            let mut acc: std::collections::BTreeMap<u32, f64> = Default::default();
+            let mut total = 0.0;
+            for o in [prev, next].into_iter().flatten() {
+                // ψ_J falls from 1 at X_J to 0 at X_o along the piece.
+                let (a, b) = (x(j), x(o));
+                let len = geometry::dist(a, b);
+                for (q, w) in segment_quadrature([a, b], s.h) {
+                    let psi = 1.0 - geometry::dist(q, a) / len;
+                    shape_row(q, s.particles, s.grid, s.mls, s.vis, &mut row)
+                        .map_err(BuildError::Mls)?;
+                    for &(i, n, _) in &row {
+                        *acc.entry(i).or_insert(0.0) += w * psi * n;
+                    }
+                    total += w * psi;
+                }
+            }
+            weights.insert(
+                (src, j),
+                acc.into_iter().map(|(i, c)| (i, c / total)).collect(),
+            );
+        }
+    }
+    for r in &mut rows {
+        if let Some(w) = weights.get(&(r.source, r.particle)) {
+            r.weights = Some(w.clone());
+        }
+    }
+    Ok(rows)
 }
 
 /// The initial velocity coefficients from `initial_velocity`: v_I = v0 for

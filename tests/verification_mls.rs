@@ -18,17 +18,10 @@ fn plate() -> Domain {
     .unwrap()
 }
 
-fn check(arrangement: Arrangement, shape: SupportShape) {
-    let dom = plate();
-    let h = 1e-3;
-    let set = generate_particles(&dom, h, &arrangement).unwrap();
-    let params = MlsParams {
-        shape,
-        rho: 2.0 * h,
-    };
-    let grid = CellGrid::new(&set.positions, params.rho);
-    // Evaluation points: all particles plus an offset lattice (notch faces and tip included).
-    let mut pts = set.positions.clone();
+/// Evaluation points: all particles plus an offset lattice (notch faces
+/// and tip included).
+fn evaluation_points(dom: &Domain, particles: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut pts = particles.to_vec();
     for i in 0..97 {
         for j in 0..97 {
             let x = [0.0007 + i as f64 * 0.00102, 0.0004 + j as f64 * 0.00103];
@@ -37,6 +30,20 @@ fn check(arrangement: Arrangement, shape: SupportShape) {
             }
         }
     }
+    pts
+}
+
+fn check(arrangement: Arrangement, shape: SupportShape) {
+    let dom = plate();
+    let h = 1e-3;
+    let set = generate_particles(&dom, h, &arrangement).unwrap();
+    let params = MlsParams {
+        shape,
+        rho: 2.0 * h,
+        basis: Default::default(),
+    };
+    let grid = CellGrid::new(&set.positions, params.rho);
+    let pts = evaluation_points(&dom, &set.positions);
     let t = build_table(&pts, &set.positions, &grid, params, &dom).unwrap();
     let mut worst = [0.0f64; 4];
     for (g, x) in pts.iter().enumerate() {
@@ -124,6 +131,7 @@ fn gradients_match_finite_differences_of_the_values() {
     let params = MlsParams {
         shape: SupportShape::Circular,
         rho: 2.2e-3,
+        basis: Default::default(),
     };
     let grid = CellGrid::new(&set.positions, params.rho);
     let x = [0.0043, 0.0057];
@@ -163,4 +171,58 @@ fn gradients_match_finite_differences_of_the_values() {
             );
         }
     }
+}
+
+/// Quadratic basis: Σ N_I f(X_I) = f(x) and Σ ∇N_I f(X_I) = ∇f(x) for
+/// f = 1, x, y, x², xy, y² (in plate-scaled coordinates), at every particle
+/// and an offset lattice of an unstructured set, next to the notch too.
+#[test]
+fn belytschko_1994_quadratic_consistency_unstructured() {
+    let dom = plate();
+    let h = 1e-3;
+    let set = generate_particles(&dom, h, &Arrangement::Unstructured { seed: 3 }).unwrap();
+    let params = MlsParams {
+        shape: SupportShape::Circular,
+        rho: 3.0 * h,
+        basis: cpm::discretization::Basis::Quadratic,
+    };
+    let grid = CellGrid::new(&set.positions, params.rho);
+    let pts = evaluation_points(&dom, &set.positions);
+    let t = build_table(&pts, &set.positions, &grid, params, &dom).unwrap();
+    // f and ∇f in coordinates scaled by the plate size L = 0.1 m.
+    let l = 0.1;
+    let fs = |x: [f64; 2]| -> [(f64, [f64; 2]); 6] {
+        let (u, v) = (x[0] / l, x[1] / l);
+        [
+            (1.0, [0.0, 0.0]),
+            (u, [1.0 / l, 0.0]),
+            (v, [0.0, 1.0 / l]),
+            (u * u, [2.0 * u / l, 0.0]),
+            (u * v, [v / l, u / l]),
+            (v * v, [0.0, 2.0 * v / l]),
+        ]
+    };
+    let (mut ev, mut eg) = (0.0f64, 0.0f64);
+    for (g, x) in pts.iter().enumerate() {
+        let exact = fs(*x);
+        for (k, ex) in exact.iter().enumerate() {
+            let (mut s, mut sg) = (0.0, [0.0; 2]);
+            for e in t.range(g) {
+                let fi = fs(set.positions[t.index[e] as usize])[k].0;
+                s += t.n[e] * fi;
+                sg[0] += t.grad[e][0] * fi;
+                sg[1] += t.grad[e][1] * fi;
+            }
+            ev = ev.max((s - ex.0).abs());
+            eg = eg.max(common::norm([sg[0] - ex.1[0], sg[1] - ex.1[1]]) * l);
+        }
+    }
+    eprintln!(
+        "quadratic: {} points, worst value {ev:.3e}, gradient {eg:.3e}",
+        pts.len()
+    );
+    // 1e-9: the 6×6 moment matrix in shifted, ρ-scaled coordinates has a
+    // condition number ~1e4 (its quadratic rows are of size (h/ρ)² ~ 0.1),
+    // sums of ~30 terms: measured 3e-15 (values) and 7e-13 (gradients).
+    assert!(ev < 1e-9 && eg < 1e-9, "{ev:e} {eg:e}");
 }

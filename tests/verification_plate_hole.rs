@@ -84,6 +84,26 @@ fn solve(
     order: usize,
     arr: &str,
 ) -> Measure {
+    solve_with(geometry, boundary, h, integration, order, arr, "")
+}
+
+/// [`solve`] with `extra` lines appended to `[discretization]`.
+fn solve_with(
+    geometry: &str,
+    boundary: &str,
+    h: f64,
+    integration: &str,
+    order: usize,
+    arr: &str,
+    extra: &str,
+) -> Measure {
+    // A quadratic basis can give a particle a negative row-sum (lumped)
+    // mass; `extra` then names the mass.
+    let mass = if extra.contains("mass =") {
+        ""
+    } else {
+        "mass = \"lumped\""
+    };
     let text = format!(
         r#"
 [geometry]
@@ -95,7 +115,8 @@ seed = 7
 [discretization]
 integration = "{integration}"
 gauss_order = {order}
-mass = "lumped"
+{mass}
+{extra}
 [material]
 model = "saint_venant_kirchhoff"
 density = 7800.0
@@ -163,6 +184,18 @@ end = 1.0e-6
 }
 
 fn quarter_plate(h: f64, integration: &str, order: usize, arr: &str, chords: usize) -> Measure {
+    quarter_plate_with(h, integration, order, arr, chords, "")
+}
+
+/// [`quarter_plate`] with `extra` lines in `[discretization]`.
+fn quarter_plate_with(
+    h: f64,
+    integration: &str,
+    order: usize,
+    arr: &str,
+    chords: usize,
+    extra: &str,
+) -> Measure {
     let geometry = format!(
         "shape = {{ kind = \"polygon\", vertices = [{}] }}\nsymmetry = [ {{ point = [0.0, 0.0], normal = [0.0, -1.0] }}, {{ point = [0.0, 0.0], normal = [-1.0, 0.0] }} ]",
         polygon(&quarter(chords))
@@ -170,7 +203,7 @@ fn quarter_plate(h: f64, integration: &str, order: usize, arr: &str, chords: usi
     let boundary = format!(
         "[[boundary]]\nkind = \"traction\"\nsegment = [[{HL:e}, 0.0], [{HL:e}, {HW:e}]]\ntraction = [{S:e}, 0.0]"
     );
-    solve(&geometry, &boundary, h, integration, order, arr)
+    solve_with(&geometry, &boundary, h, integration, order, arr, extra)
 }
 
 /// Observed orders log(e_k/e_{k+1})/log 2 of a sequence at halved spacings.
@@ -530,4 +563,126 @@ fn notch_tip_against_converged_reference_gauss_2x2() {
     for o in orders(&en) {
         assert!(o >= 0.7, "tip normal stress orders {:?}", orders(&en));
     }
+}
+
+/// The accurate boundary configuration (docs/verification.md, "Boundaries:
+/// the three causes"): quadratic basis, dilation 3, integrated
+/// constraints, no visibility cut along the hole's arc.
+const ACCURATE: &str = "basis = \"quadratic\"\ndilation = 3.0\nconstraints = \"integrated\"\nvisibility = \"cracks\"\nmass = \"consistent\"";
+
+/// The quarter plate in the accurate configuration at h = a/5 … a/40.
+fn accurate_study(order: usize, arr: &str) -> Vec<Measure> {
+    let kref = reference();
+    [1.0e-3, 0.5e-3, 0.25e-3, 0.125e-3]
+        .iter()
+        .map(|&h| {
+            let chords = (FRAC_PI_2 * A / h).ceil() as usize;
+            let m = quarter_plate_with(h, "gauss", order, arr, chords, ACCURATE);
+            eprintln!(
+                "accurate {order}x{order} {arr}: h = {h:.3e} ({} particles): σ_xx/S = {:.4} ({:+.2}% of {kref:.3}), σ_rr/S at the top {:+.4}, max |σ_rr|/S on the arc {:.4}, σ_yy/S at the free edge {:+.4}",
+                m.particles,
+                m.kt,
+                100.0 * (m.kt / kref - 1.0),
+                m.radial_top,
+                m.radial_max,
+                m.edge_normal
+            );
+            m
+        })
+        .collect()
+}
+
+/// The accurate configuration's assertions: at the two finest spacings
+/// the concentration within 2% of Howland's 3.239 (whose fit holds to
+/// about 0.5%); the largest radial stress on the arc below 2% of S at the
+/// finest and falling at an observed order ≥ 1 over every halving.
+fn assert_accurate(ms: &[Measure]) {
+    let kref = reference();
+    let arc: Vec<f64> = ms.iter().map(|m| m.radial_max).collect();
+    let ek: Vec<f64> = ms.iter().map(|m| (m.kt / kref - 1.0).abs()).collect();
+    eprintln!(
+        "observed orders: max |σ_rr| on the arc {:?}, concentration against 3.239 {:?}",
+        orders(&arc),
+        orders(&ek)
+    );
+    for m in &ms[2..] {
+        assert!((m.kt / kref - 1.0).abs() < 0.02, "{m:?}");
+    }
+    assert!(arc[3] < 0.02, "{arc:?}");
+    for o in orders(&arc) {
+        assert!(o >= 1.0, "orders {:?} of {arc:?}", orders(&arc));
+    }
+}
+
+/// Quadratic basis, integrated constraints, no visibility cut, Gauss 3×3,
+/// regular particles, h = a/5 … a/40. Measured: σ_xx/S = 3.321, 3.298,
+/// 3.270, 3.259 (+2.5, +1.8, +0.9, +0.6% of 3.239); max |σ_rr|/S on the
+/// arc 0.174, 0.074, 0.018, 0.0065 (orders 1.2, 2.1, 1.4), at the top
+/// 0.025, 0.034, 0.010, 0.0038. The default configuration gives 0.134 on
+/// the arc at a/20 (first order).
+#[test]
+fn kirsch_howland_plate_with_hole_quadratic_integrated_3x3_regular() {
+    assert_accurate(&accurate_study(3, "regular"));
+}
+
+/// As above on unstructured particles. Measured: σ_xx/S = 3.118, 3.196,
+/// 3.245, 3.267 (−3.8, −1.3, +0.2, +0.9%); max |σ_rr|/S on the arc 0.193,
+/// 0.076, 0.032, 0.0093 (orders 1.3, 1.2, 1.8).
+#[test]
+fn kirsch_howland_plate_with_hole_quadratic_integrated_3x3_unstructured() {
+    assert_accurate(&accurate_study(3, "unstructured"));
+}
+
+/// Linear patch with an essential line that ends at a free edge
+/// (Belytschko, Lu & Gu 1994, Lagrange multipliers interpolated along the
+/// boundary): the quarter of a 80 × 40 mm strip under uniform tension S,
+/// symmetry rollers on x = 0 and y = 0, traction on x = L. The exact
+/// field is uniform (σ_xx = S, σ_yy = 0), linear in X, so a consistent
+/// Galerkin method reproduces it. Read at the particle (0, W), where the
+/// roller line x = 0 meets the free edge y = W.
+///
+/// Collocated rows (one per boundary particle, N_I(X_J)) cannot carry the
+/// uniform reaction: Σ_J μ_J N_I(X_J) would have to equal ∫ N_I ds for
+/// every I whose support reaches the line, more conditions than rows. The
+/// error sits where the line ends and does not fall with h (measured
+/// σ_yy/S = −0.0074 at h = 1, 0.5, 0.25 mm, dilation 2; −0.072 at
+/// dilation 3; 2×2, 6×6 or 8×8 Gauss and SCNI give the same, so it is not
+/// the quadrature). Integrated rows (c_JI = ∫ψ_J N_I ds / ∫ψ_J ds) do:
+/// measured −1e-5.
+#[test]
+fn belytschko_lu_gu_1994_integrated_multipliers_pass_the_patch_test_at_a_free_corner() {
+    let geometry = format!(
+        "shape = {{ kind = \"polygon\", vertices = [[0.0, 0.0], [{HL:e}, 0.0], [{HL:e}, {HW:e}], [0.0, {HW:e}]] }}\nsymmetry = [ {{ point = [0.0, 0.0], normal = [0.0, -1.0] }}, {{ point = [0.0, 0.0], normal = [-1.0, 0.0] }} ]"
+    );
+    let boundary = format!(
+        "[[boundary]]\nkind = \"traction\"\nsegment = [[{HL:e}, 0.0], [{HL:e}, {HW:e}]]\ntraction = [{S:e}, 0.0]"
+    );
+    let mut collocated = Vec::new();
+    for h in [1.0e-3, 0.5e-3] {
+        let c = solve_with(&geometry, &boundary, h, "gauss", 3, "regular", "");
+        let i = solve_with(
+            &geometry,
+            &boundary,
+            h,
+            "gauss",
+            3,
+            "regular",
+            "constraints = \"integrated\"",
+        );
+        eprintln!(
+            "patch at the free corner, h = {h:e}: σ_yy/S collocated {:+.3e}, integrated {:+.3e}; σ_xx/S there {:.6} / {:.6}",
+            c.edge_normal, i.edge_normal, c.kt, i.kt
+        );
+        // 1e-4 of S: the rest is the quadrature of the MLS functions (3×3
+        // Gauss; the traction's two-point rule) near the loaded end, which a
+        // consistent method keeps at this size (measured 1e-5).
+        assert!(i.edge_normal.abs() < 1e-4, "integrated: {i:?}");
+        assert!((i.kt - 1.0).abs() < 1e-3, "integrated: {i:?}");
+        collocated.push(c.edge_normal.abs());
+    }
+    // The defect the integrated rows remove: present (> 0.3% of S) and not
+    // falling with h (ratio > 0.8), so the test fails if the integrated
+    // rows fell back to collocation.
+    assert!(collocated.iter().all(|&e| e > 3e-3), "{collocated:?}");
+    assert!(collocated[1] > 0.8 * collocated[0], "{collocated:?}");
 }

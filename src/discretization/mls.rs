@@ -56,6 +56,22 @@ pub struct MlsParams {
     pub shape: SupportShape,
     /// Support radius / half-width ρ = dilation × spacing [m].
     pub rho: f64,
+    /// Polynomial basis.
+    pub basis: Basis,
+}
+
+/// The polynomial basis p of the MLS approximation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Basis {
+    /// p = [1, ξ, η]: reproduces linear fields (the paper's basis).
+    #[default]
+    Linear,
+    /// p = [1, ξ, η, ξ², ξη, η²]: reproduces quadratic fields, so the
+    /// gradient (and the stress) is first-order consistent too, also at a
+    /// boundary point, where the linear basis's one-sided fit has an O(ρ)
+    /// gradient error. Needs at least six particles in every support not
+    /// on one conic: a dilation of about 3.
+    Quadratic,
 }
 
 /// MLS failure at an evaluation point.
@@ -336,6 +352,9 @@ fn shape_row_in(
             }
         }
     });
+    if params.basis == Basis::Quadratic {
+        return quadratic_row(x, rho, w_list, hidden, row);
+    }
     let (a, ax, ay) = moments(w_list);
     let inv = invert_moment(&a).ok_or(MlsError::SingularMoment {
         at: x,
@@ -351,6 +370,69 @@ fn shape_row_in(
         let dnx = gx.dot(&p) * w + gp * gw[0];
         let dny = gy.dot(&p) * w + gp * gw[1];
         row.push((k, n, [dnx, dny]));
+    }
+    Ok(())
+}
+
+/// The quadratic-basis row from the support list: the same formulas as
+/// the linear one (module docs) with p(y) = [1, ξ, η, ξ², ξη, η²],
+/// ξ = (y₁ − x₁)/ρ, η = (y₂ − x₂)/ρ. At the evaluation point p(x) = e₀ and,
+/// since the quadratic terms have zero slope there, p_,1 = e₁/ρ and
+/// p_,2 = e₂/ρ. A is factored by Cholesky; it counts as singular when a
+/// pivot falls below 1e-12 of the largest diagonal entry (a reciprocal
+/// condition number of about 1e-12: fewer than six particles, or all on
+/// one conic).
+fn quadratic_row(
+    x: [f64; 2],
+    rho: f64,
+    w_list: &Support,
+    hidden: usize,
+    row: &mut ShapeRow,
+) -> Result<(), MlsError> {
+    type V6 = nalgebra::SVector<f64, 6>;
+    type M6 = nalgebra::SMatrix<f64, 6, 6>;
+    let p6 = |p: &Vector3<f64>| V6::from([1.0, p[1], p[2], p[1] * p[1], p[1] * p[2], p[2] * p[2]]);
+    let mut a = M6::zeros();
+    let mut ax = M6::zeros();
+    let mut ay = M6::zeros();
+    for (_, w, gw, p) in w_list.iter() {
+        let q = p6(p);
+        let qq = q * q.transpose();
+        a += qq * *w;
+        ax += qq * gw[0];
+        ay += qq * gw[1];
+    }
+    let singular = || MlsError::SingularMoment {
+        at: x,
+        neighbours: w_list.len(),
+        hidden,
+    };
+    let dmax = (0..6).map(|i| a[(i, i)]).fold(0.0f64, f64::max);
+    let chol = nalgebra::Cholesky::new(a).ok_or_else(singular)?;
+    let l = chol.l_dirty();
+    for i in 0..6 {
+        let piv = l[(i, i)] * l[(i, i)];
+        if piv.is_nan() || piv <= 1e-12 * dmax {
+            return Err(singular());
+        }
+    }
+    let mut e = V6::zeros();
+    e[0] = 1.0;
+    let gamma = chol.solve(&e);
+    let mut e1 = V6::zeros();
+    e1[1] = 1.0 / rho;
+    let mut e2 = V6::zeros();
+    e2[2] = 1.0 / rho;
+    let gx = chol.solve(&(e1 - ax * gamma));
+    let gy = chol.solve(&(e2 - ay * gamma));
+    for (k, w, gw, p) in w_list.iter() {
+        let q = p6(p);
+        let gp = gamma.dot(&q);
+        row.push((
+            *k,
+            gp * w,
+            [gx.dot(&q) * w + gp * gw[0], gy.dot(&q) * w + gp * gw[1]],
+        ));
     }
     Ok(())
 }

@@ -6,7 +6,9 @@ pub mod neighbours;
 pub mod quadrature;
 pub mod weight;
 
-pub use mls::{build_table, shape_row, MlsError, MlsParams, ShapeTable, Unobstructed, Visibility};
+pub use mls::{
+    build_table, shape_row, Basis, MlsError, MlsParams, ShapeTable, Unobstructed, Visibility,
+};
 pub use neighbours::CellGrid;
 pub use quadrature::{gauss_rule, nodal_rule, IntegrationRule, Region};
 pub use weight::SupportShape;

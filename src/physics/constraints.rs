@@ -23,6 +23,18 @@
 //! the collocation form of the transformation method, restricted to the
 //! boundary particles (Chen & Wang 2000, mixed transformation).
 //!
+//! Collocation fails the linear patch test where a constrained line ends
+//! at a free edge: Σ_J μ_J N_I(X_J) cannot equal ∫ N_I ds for every
+//! particle I whose support reaches the line, so a uniform reaction is not
+//! representable (measured 0.7% of the stress at dilation 2, 7% at 3, not
+//! falling with h; docs/verification.md). With
+//! `discretization.constraints = "integrated"` a row's coefficients are
+//! instead c_JI = ∫ ψ_J N_I ds / ∫ ψ_J ds, ψ_J the hat on the line's
+//! particles ([`ConstraintRow::weights`]): the multiplier is interpolated
+//! along the boundary (Belytschko, Lu & Gu 1994), its space holds the
+//! constants, and the patch passes. Everything below is the same for both
+//! kinds of row.
+//!
 //! B M⁻¹ Bᵀ is factored once (dense storage, envelope Cholesky; the number of constrained
 //! particles is small, ~4√N). With a consistent mass, M⁻¹Bᵀ is formed column by
 //! column at set-up and the correction costs one extra mass solve per step.
@@ -44,6 +56,25 @@ pub struct ConstraintRow {
     pub profile: Profile,
     /// Index of the boundary condition it came from (for messages and reactions).
     pub source: usize,
+    /// The row's coefficients c_I when they are not the collocation
+    /// N_I(X_J): with `discretization.constraints = "integrated"` the
+    /// hat-weighted mean along the boundary line,
+    /// c_I = ∫ ψ_J N_I ds / ∫ ψ_J ds (scene.rs, `integrate_rows`).
+    pub weights: Option<Vec<(u32, f64)>>,
+}
+
+impl ConstraintRow {
+    /// The row's coefficients (particle I, c_I): [`ConstraintRow::weights`]
+    /// when set, else N_I(X_J) from the particles' own shape rows.
+    pub fn entries(&self, nodal: &ShapeTable) -> Vec<(u32, f64)> {
+        match &self.weights {
+            Some(w) => w.clone(),
+            None => nodal
+                .range(self.particle)
+                .map(|e| (nodal.index[e], nodal.n[e]))
+                .collect(),
+        }
+    }
 }
 
 /// Time profile of a prescribed value.
@@ -128,15 +159,7 @@ impl Constraints {
             dirs.push(c.dir);
             rows.push(c);
         }
-        let entries: Vec<Vec<(u32, f64)>> = rows
-            .iter()
-            .map(|r| {
-                nodal
-                    .range(r.particle)
-                    .map(|e| (nodal.index[e], nodal.n[e]))
-                    .collect()
-            })
-            .collect();
+        let entries: Vec<Vec<(u32, f64)>> = rows.iter().map(|r| r.entries(nodal)).collect();
         let n = mass.n();
         let nc = rows.len();
         let mut touched: Vec<u32> = entries.iter().flatten().map(|&(i, _)| i).collect();

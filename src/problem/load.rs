@@ -276,6 +276,9 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
     }
     if let Some(d) = &discretization {
         validate::check_discretization(d, &mut semantic);
+        if let Some(g) = &geometry {
+            validate::check_visibility(g, d, &mut semantic);
+        }
     }
     if let Some(m) = &material {
         validate::check_material(m, &mut semantic);

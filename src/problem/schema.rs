@@ -629,6 +629,17 @@ pub struct Discretization {
     /// Support shape.
     #[serde(default)]
     pub support: Support,
+    /// Polynomial basis of the MLS approximation.
+    #[serde(default)]
+    pub basis: MlsBasis,
+    /// How essential conditions (boundary velocities, displacements,
+    /// rollers, fixed edges, symmetry planes) act on the non-interpolating
+    /// MLS field.
+    #[serde(default)]
+    pub constraints: ConstraintKind,
+    /// What the visibility criterion lets block a support.
+    #[serde(default)]
+    pub visibility: VisibilityKind,
     /// Integration scheme.
     #[serde(default)]
     pub integration: Integration,
@@ -664,6 +675,9 @@ impl Default for Discretization {
         Self {
             dilation: default_dilation(),
             support: Support::default(),
+            basis: MlsBasis::default(),
+            constraints: ConstraintKind::default(),
+            visibility: VisibilityKind::default(),
             integration: Integration::default(),
             gauss_order: default_gauss_order(),
             cell_factor: default_cell_factor(),
@@ -681,6 +695,56 @@ pub enum Support {
     Circular,
     /// Square of half-width `dilation × spacing` (tensor-product weight).
     Rectangular,
+}
+
+/// Polynomial basis of the MLS shape functions.
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MlsBasis {
+    /// [1, x, y]: the paper's basis; stresses first-order accurate at a
+    /// boundary.
+    #[default]
+    Linear,
+    /// [1, x, y, x², xy, y²]: reproduces quadratic fields, so the stress
+    /// at a traction-free edge converges one order faster; needs
+    /// `dilation` ≥ 3 and costs about 2.5× the linear set-up and step.
+    Quadratic,
+}
+
+/// How an essential condition is imposed (src/physics/constraints.rs).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ConstraintKind {
+    /// One row per boundary particle: the condition holds exactly at the
+    /// particles. Fails the patch test where a constrained line ends at a
+    /// free edge (an error of 0.7% of the stress at dilation 2, 7% at 3,
+    /// that does not fall with the spacing; docs/verification.md).
+    #[default]
+    Collocated,
+    /// One row per boundary particle J: the hat-weighted mean
+    /// ∫ ψ_J (v − v̄) ds / ∫ ψ_J ds = 0 along the line, ψ_J the piecewise
+    /// linear hat on the line's particles (Lagrange multipliers
+    /// interpolated along the boundary, Belytschko, Lu & Gu 1994): passes
+    /// the patch test.
+    Integrated,
+}
+
+/// What blocks a support (the EFG visibility criterion).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum VisibilityKind {
+    /// The body's boundary, wherever the body is not convex (holes,
+    /// notches, concave edges), and the cracks.
+    #[default]
+    Body,
+    /// The cracks only: holes and concave edges do not cut supports. The
+    /// criterion hides the neighbours along a concave arc from each other
+    /// (the chord between two of them passes through the void), which cuts
+    /// the shape functions there; where every void is wide compared with
+    /// the support nothing across it is in a support anyway. Refused with
+    /// `geometry.notches` (a slot narrower than the support would couple
+    /// its faces).
+    Cracks,
 }
 
 /// Integration scheme of the weak form.

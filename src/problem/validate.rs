@@ -16,6 +16,7 @@ pub fn validate(p: &Problem) -> Vec<Diagnostic> {
     check_geometry(&p.geometry, &mut out);
     check_particles(&p.particles, &mut out);
     check_discretization(&p.discretization, &mut out);
+    check_visibility(&p.geometry, &p.discretization, &mut out);
     check_material(&p.material, &mut out);
     for (i, b) in p.boundary.iter().enumerate() {
         check_boundary(i, b, &mut out);
@@ -437,8 +438,28 @@ pub(super) fn check_particles(p: &Particles, out: &mut Vec<Diagnostic>) {
     }
 }
 
+/// `discretization.visibility = "cracks"` is refused with notches.
+pub(super) fn check_visibility(g: &Geometry, d: &Discretization, out: &mut Vec<Diagnostic>) {
+    if d.visibility == super::schema::VisibilityKind::Cracks && !g.notches.is_empty() {
+        push(
+            out,
+            "discretization.visibility",
+            "\"cracks\" cannot be used with geometry.notches: a notch slot narrower than the support would couple its faces",
+            "\"cracks\"".to_string(),
+        );
+    }
+}
+
 /// Checks the `discretization` section.
 pub(super) fn check_discretization(d: &Discretization, out: &mut Vec<Diagnostic>) {
+    if d.basis == super::schema::MlsBasis::Quadratic && d.dilation.is_finite() && d.dilation < 2.5 {
+        push(
+            out,
+            "discretization.dilation",
+            "must be at least 2.5 with basis = \"quadratic\": the quadratic basis needs six particles not on one conic in every support, boundary supports included",
+            fmt_num(d.dilation),
+        );
+    }
     if finite(out, "discretization.dilation", d.dilation)
         && !(d.dilation > 1.0 && d.dilation <= 6.0)
     {
