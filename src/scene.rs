@@ -54,6 +54,9 @@ impl Visibility for Domain {
     fn visible(&self, a: [f64; 2], b: [f64; 2]) -> bool {
         self.segment_visible(a, b)
     }
+    fn visible_grazing(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.segment_visible_grazing(a, b)
+    }
 }
 
 /// Why a scene could not be built.

@@ -114,13 +114,17 @@ fn info_reports_what_the_scene_computes() {
 }
 
 /// A Gauss point beside the notch-cap corner of the 50 m/s Kalthoff scene
-/// at 0.7 mm with particle seed 13 sees two particles (docs/validation.md,
-/// "Seed 13 at 0.7 mm does not build"): the build stops with exit 2, names
-/// the point, and says that the visibility criterion hid the others, so
-/// the user is not sent to the dilation alone.
+/// at 0.7 mm with particle seed 13 saw two particles (docs/validation.md,
+/// "Seed 13 at 0.7 mm"): the visibility criterion hid the others behind a
+/// 2 µm dip of the polygonised cap's corner, and the build stopped with
+/// exit 2. The grazing fallback (src/discretization/mls.rs, `shape_row`)
+/// now evaluates that point again with segments allowed to clip a corner
+/// by 1% of the arc resolution: the scene builds. (Before the fallback
+/// this test failed with "MLS moment matrix singular at (4.987241e-2,
+/// 2.514792e-2) with 2 particles in the support".)
 #[test]
-fn info_names_a_support_starved_by_the_visibility_criterion() {
-    let (code, _, err) = cpm(&[
+fn seed_13_beside_the_notch_cap_corner_builds() {
+    let (code, out, err) = cpm(&[
         "info",
         root()
             .join("problems/kalthoff_winkler_high.toml")
@@ -131,15 +135,8 @@ fn info_names_a_support_starved_by_the_visibility_criterion() {
         "--set",
         "particles.seed=13",
     ]);
-    assert_eq!(code, Some(2), "{err}");
-    for part in [
-        "MLS moment matrix singular at (4.987241e-2, 2.514792e-2)",
-        "with 2 particles in the support",
-        "hidden by the visibility criterion",
-        "particles.seed",
-    ] {
-        assert!(err.contains(part), "missing `{part}` in\n{err}");
-    }
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("visibility criterion"), "{out}");
 }
 
 /// The file of the last entry of a .pvd collection.

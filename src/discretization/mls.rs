@@ -35,6 +35,13 @@ pub trait Visibility: Sync {
     fn near_boundary(&self, x: [f64; 2], radius: f64) -> bool;
     /// Does the straight segment a–b stay inside the material?
     fn visible(&self, a: [f64; 2], b: [f64; 2]) -> bool;
+    /// [`Visibility::visible`] allowing a–b to clip a boundary corner by a
+    /// small fraction of the boundary's polygonisation resolution: used
+    /// only for a point whose visible support is singular (see
+    /// [`shape_row`]). The default is `visible`.
+    fn visible_grazing(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.visible(a, b)
+    }
 }
 
 /// No obstacles: every particle in the support counts (convex bodies without notches).
@@ -272,7 +279,12 @@ pub type ShapeRow = Vec<(u32, f64, [f64; 2])>;
 /// Evaluates the MLS shape functions and gradients at `x`.
 ///
 /// Candidates come from `grid`; a particle counts when x lies in its support
-/// and, near obstacles, when it is visible from x.
+/// and, near obstacles, when it is visible from x. When the visible
+/// support is singular and the criterion hid some particles, the row is
+/// evaluated again with [`Visibility::visible_grazing`] (a segment may clip
+/// a boundary corner by 1% of the arc resolution): a polygonised notch cap
+/// can hide particles behind a corner smaller than its own sagitta
+/// (docs/validation.md, "Seed 13 at 0.7 mm").
 pub fn shape_row(
     x: [f64; 2],
     particles: &[[f64; 2]],
@@ -287,7 +299,22 @@ pub fn shape_row(
     // Weights and shifted basis of the particles in the support.
     SUPPORT.with(|w| {
         let mut w = w.borrow_mut();
-        shape_row_in(x, particles, grid, params, vis, check_vis, &mut w, row)
+        match shape_row_in(
+            x, particles, grid, params, vis, check_vis, false, &mut w, row,
+        ) {
+            // The visibility criterion hid part of the support: try again
+            // with segments allowed to graze a boundary corner (a hiding
+            // feature smaller than the boundary's own polygonisation
+            // error). Points whose support is regular never get here, so
+            // their rows are those of the strict test.
+            Err(MlsError::SingularMoment { hidden, .. }) if hidden > 0 => {
+                row.clear();
+                shape_row_in(
+                    x, particles, grid, params, vis, check_vis, true, &mut w, row,
+                )
+            }
+            r => r,
+        }
     })
 }
 
@@ -333,6 +360,7 @@ fn shape_row_in(
     params: MlsParams,
     vis: &dyn Visibility,
     check_vis: bool,
+    grazing: bool,
     w_list: &mut Support,
     row: &mut ShapeRow,
 ) -> Result<(), MlsError> {
@@ -343,7 +371,14 @@ fn shape_row_in(
         let xi = particles[k];
         if let Some((w, gw)) = weight(params.shape, x, xi, rho) {
             if w > 0.0 {
-                if !check_vis || vis.visible(x, xi) {
+                let seen = || {
+                    if grazing {
+                        vis.visible_grazing(x, xi)
+                    } else {
+                        vis.visible(x, xi)
+                    }
+                };
+                if !check_vis || seen() {
                     let p = Vector3::new(1.0, (xi[0] - x[0]) / rho, (xi[1] - x[1]) / rho);
                     w_list.push((k as u32, w, gw, p));
                 } else {
@@ -619,6 +654,37 @@ mod tests {
         assert_eq!(joined.index, serial.index);
         assert_eq!(joined.n, serial.n);
         assert_eq!(joined.grad, serial.grad);
+    }
+
+    /// The singular-moment message names the point and the support and,
+    /// when the visibility criterion hid particles, says so and names the
+    /// keys that can help besides the dilation.
+    #[test]
+    fn singular_message_names_hidden_particles() {
+        let with = MlsError::SingularMoment {
+            at: [0.0498, 0.0251],
+            neighbours: 2,
+            hidden: 5,
+        }
+        .to_string();
+        for part in [
+            "MLS moment matrix singular at (4.980000e-2, 2.510000e-2)",
+            "with 2 particles in the support",
+            "5 more inside the support radius are hidden by the visibility criterion",
+            "particles.seed",
+        ] {
+            assert!(with.contains(part), "missing `{part}` in {with}");
+        }
+        let without = MlsError::SingularMoment {
+            at: [0.0, 0.0],
+            neighbours: 2,
+            hidden: 0,
+        }
+        .to_string();
+        assert!(
+            without.ends_with(": increase discretization.dilation"),
+            "{without}"
+        );
     }
 
     #[test]

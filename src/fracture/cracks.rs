@@ -329,10 +329,18 @@ impl Visibility for CrackVisibility<'_> {
                 .any(|s| distance_to_segment(x, s) <= radius)
     }
     fn visible(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        if !self.inner.visible(a, b) {
-            return false;
-        }
-        // b is the particle: a cracked particle sees both sides of its crack.
+        self.inner.visible(a, b) && self.crack_lets_through(a, b)
+    }
+    /// The body's grazing test; the cracks block as always.
+    fn visible_grazing(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        self.inner.visible_grazing(a, b) && self.crack_lets_through(a, b)
+    }
+}
+
+impl CrackVisibility<'_> {
+    /// Whether no crack segment blocks a–b (b is the particle: a cracked
+    /// particle sees both sides of its crack).
+    fn crack_lets_through(&self, a: [f64; 2], b: [f64; 2]) -> bool {
         if self.cracked.contains(&(b[0].to_bits(), b[1].to_bits())) {
             return true;
         }

@@ -29,6 +29,22 @@ impl Domain {
     ///    gap without crossing an edge, e.g. from the upper face of a slit to the point
     ///    directly across on the lower face.
     pub fn segment_visible(&self, a: Point, b: Point) -> bool {
+        self.segment_visible_within(a, b, 0.0)
+    }
+
+    /// [`Domain::segment_visible`] that lets the segment clip a boundary
+    /// corner by up to [`GRAZE`] × the arc resolution: a crossing within
+    /// that distance of an edge's end, by a segment passing within it of
+    /// that vertex, does not block, and the quarter points may lie that
+    /// far outside. The fallback of a point whose visible support is
+    /// singular (src/discretization/mls.rs, `shape_row`): at a corner of a
+    /// polygonised arc a segment can dip into the void by less than the
+    /// polygon's own sagitta, hiding a particle the true arc would not.
+    pub fn segment_visible_grazing(&self, a: Point, b: Point) -> bool {
+        self.segment_visible_within(a, b, GRAZE * self.resolution())
+    }
+
+    fn segment_visible_within(&self, a: Point, b: Point, graze: f64) -> bool {
         let l = dist(a, b);
         let mid = scale(add(a, b), 0.5);
         if !l.is_finite() {
@@ -56,17 +72,41 @@ impl Domain {
             let t = cross(w, s) / den;
             let u = cross(w, r) / den;
             let ueps = 1e-12;
-            t > eps && t < 1.0 - eps && u >= -ueps && u <= 1.0 + ueps
+            let crosses = t > eps && t < 1.0 - eps && u >= -ueps && u <= 1.0 + ueps;
+            crosses
+                && !(graze > 0.0
+                    && (near_vertex(a, r, c, u * ls, graze)
+                        || near_vertex(a, r, d, (1.0 - u) * ls, graze)))
         });
         if blocked {
             return false;
         }
         for f in [0.25, 0.5, 0.75] {
             let q = add(a, scale(r, f));
-            if !self.contains(q) && self.distance_to_boundary(q) > self.tol {
+            if !self.contains(q) && self.distance_to_boundary(q) > self.tol.max(graze) {
                 return false;
             }
         }
         true
     }
+}
+
+/// Fraction of the arc resolution by which a grazing segment may clip a
+/// boundary corner ([`Domain::segment_visible_grazing`]): 0.01 × the
+/// resolution is below the sagitta of a chord of the notch cap at the
+/// spacings used (11 µm for the 0.15 mm cap at 0.7 mm, against the 2 µm
+/// dip that hid the particles of the seed-13 support) and far below the
+/// width of any notch slot.
+pub const GRAZE: f64 = 0.01;
+
+/// Whether the crossing `along` from vertex `v` on its edge is within
+/// `graze` of `v` and the segment a + t r passes within `graze` of `v`.
+fn near_vertex(a: Point, r: Point, v: Point, along: f64, graze: f64) -> bool {
+    if along > graze {
+        return false;
+    }
+    let rr = r[0] * r[0] + r[1] * r[1];
+    let t = (((v[0] - a[0]) * r[0] + (v[1] - a[1]) * r[1]) / rr).clamp(0.0, 1.0);
+    let p = add(a, scale(r, t));
+    dist(p, v) <= graze
 }
