@@ -27,7 +27,7 @@ fn main() {
             }
         }
     }
-    println!("| support | basis | ρ / h | points | entries per row | ns per row (best of 5) |");
+    println!("| support | basis | ρ / h | points | mean entries per row | ns per row (best of 5) |");
     println!("|---|---|---|---|---|---|");
     for (name, shape, dil, basis) in [
         ("circular", SupportShape::Circular, 1.6, Basis::Linear),
@@ -45,7 +45,9 @@ fn main() {
         let grid = CellGrid::new(&particles, params.rho);
         let mut row = ShapeRow::new();
         let mut best = f64::INFINITY;
+        let mut entries = 0usize;
         for _ in 0..5 {
+            entries = 0;
             let t0 = Instant::now();
             for &x in &points {
                 shape_row(
@@ -57,14 +59,15 @@ fn main() {
                     &mut row,
                 )
                 .expect("regular grid");
+                entries += row.len();
                 black_box(&row);
             }
             best = best.min(t0.elapsed().as_nanos() as f64 / points.len() as f64);
         }
         println!(
-            "| {name} | {basis:?} | {dil} | {} | {} | {best:.1} |",
+            "| {name} | {basis:?} | {dil} | {} | {:.1} | {best:.1} |",
             points.len(),
-            row.len()
+            entries as f64 / points.len() as f64
         );
     }
 }
