@@ -27,7 +27,9 @@ fn main() {
             }
         }
     }
-    println!("| support | basis | ρ / h | points | mean entries per row | ns per row (best of 5) |");
+    println!(
+        "| support | basis | ρ / h | points | mean entries per row | ns per row (best of 5) |"
+    );
     println!("|---|---|---|---|---|---|");
     for (name, shape, dil, basis) in [
         ("circular", SupportShape::Circular, 1.6, Basis::Linear),
