@@ -678,7 +678,26 @@ pub fn preflight(p: &Problem) -> Result<Prepared, BuildError> {
         constraint_rows(p, &set.positions, &set.on_boundary, h, Phase::QuasiStatic)?;
     }
     prepared.warnings = close_pair_warnings(&prepared, h)?;
+    prepared.warnings.extend(averaging_warning(p));
     Ok(prepared)
+}
+
+/// A warning when `fracture.averaging_radius` is below two spacings: the
+/// non-local means over R then hold a handful of particles, and which
+/// criterion starts a crack at a notch depends on the arrangement
+/// (measured: the 50 m/s full Kalthoff model at 2 mm, R = 2 mm, grows a
+/// band on 3 of 5 particle seeds and a mode-I crack on the other 2;
+/// docs/validation.md). Absent R is two spacings by definition.
+fn averaging_warning(p: &Problem) -> Option<String> {
+    let f = &p.fracture;
+    let r = f.averaging_radius?;
+    let h = p.particles.spacing;
+    (f.growth && r < 2.0 * h).then(|| {
+        format!(
+            "fracture.averaging_radius = {r:e} is below two spacings (particles.spacing = {h:e}): the non-local means over it hold only a few particles, so the failure mode at a notch depends on the particle arrangement; refine the spacing to at most {:e}",
+            r / 2.0
+        )
+    })
 }
 
 /// The domain, the memory estimate (refused when `check_memory` and it

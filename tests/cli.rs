@@ -139,6 +139,27 @@ fn seed_13_beside_the_notch_cap_corner_builds() {
     assert!(out.contains("visibility criterion"), "{out}");
 }
 
+/// `fracture.averaging_radius` below two spacings is warned about by
+/// `check` (exit 0): at 2 mm the full Kalthoff model's R = 2 mm holds a
+/// handful of particles and 2 of 5 seeds crack in mode I at 50 m/s
+/// (docs/validation.md); at its shipped 1 mm (R = 2h) no warning.
+#[test]
+fn check_warns_when_the_averaging_radius_is_under_resolved() {
+    let file = root().join("problems/kalthoff_winkler_full.toml");
+    let file = file.to_str().unwrap();
+    let (code, _, err) = cpm(&["check", file, "--set", "particles.spacing=2e-3"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("warning: ")
+            && err.contains("fracture.averaging_radius = 2e-3 is below two spacings")
+            && err.contains("refine the spacing to at most 1e-3"),
+        "{err}"
+    );
+    let (code, _, err) = cpm(&["check", file]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("averaging_radius"), "{err}");
+}
+
 /// The file of the last entry of a .pvd collection.
 fn last_snapshot(pvd: &str) -> String {
     pvd.rsplit("file=\"")
