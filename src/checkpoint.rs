@@ -26,8 +26,9 @@ use std::path::{Path, PathBuf};
 /// adiabatic temperatures, 3 the adaptive step's smallest stretch, 4 the
 /// hashes of the histories written so far, 5 the serde-serialised state
 /// (postcard, CRC-32) with grown cracks and the impactor (older
-/// checkpoints are refused with their version).
-pub const FORMAT_VERSION: u32 = 5;
+/// checkpoints are refused with their version), 6 the elastic
+/// impactor's chain.
+pub const FORMAT_VERSION: u32 = 6;
 const MAGIC: &[u8; 8] = b"CPMCKPT\0";
 
 /// Why a checkpoint cannot be used.

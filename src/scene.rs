@@ -1207,10 +1207,10 @@ fn time_steps(
     Steps { stable, dt, steps }
 }
 
-/// The rigid impactor of `impactor` (face, velocity, mass, penalty) in
-/// contact with the boundary particles within h/2 of its face, each with
-/// the penalty stiffness κ m_J/dt² (so it follows the step); None without
-/// one.
+/// The impactor of `impactor` (face, velocity, mass, penalty; an elastic
+/// bar with `elastic`, its chain sized for dt) in contact with the
+/// boundary particles within h/2 of its face, each with the penalty
+/// stiffness κ m_J/dt² (so it follows the step); None without one.
 fn impactor(
     p: &Problem,
     particles: &[[f64; 2]],
@@ -1220,7 +1220,7 @@ fn impactor(
     h: f64,
 ) -> Option<crate::physics::impactor::Impactor> {
     p.impactor.as_ref().map(|i| {
-        crate::physics::impactor::Impactor::new(
+        let mut imp = crate::physics::impactor::Impactor::new(
             i.face,
             i.velocity,
             i.mass,
@@ -1230,7 +1230,18 @@ fn impactor(
             lumped,
             dt,
             0.5 * h,
-        )
+        );
+        if let Some(e) = &i.elastic {
+            let width = geometry::dist(i.face[0], i.face[1]);
+            imp.bar = Some(crate::physics::impactor::Bar::new(
+                i.mass,
+                width,
+                e.youngs_modulus,
+                e.density,
+                dt,
+            ));
+        }
+        imp
     })
 }
 
@@ -1296,12 +1307,24 @@ fn computes(p: &Problem, model: &Model, visibility: bool) -> Vec<String> {
         fracture_line(model.cracks.as_ref(), model.growth.as_ref()),
         match &model.impactor {
             None => "impactor: none".to_string(),
-            Some(i) => format!(
-                "impactor: rigid, {:.3e} kg/m at {:.3} m/s, penalty contact with {} particles",
-                i.mass,
-                i.speed,
-                i.contacts.len()
-            ),
+            Some(i) => match &i.bar {
+                None => format!(
+                    "impactor: rigid, {:.3e} kg/m at {:.3} m/s, penalty contact with {} particles",
+                    i.mass,
+                    i.speed,
+                    i.contacts.len()
+                ),
+                Some(b) => format!(
+                    "impactor: elastic bar, {:.3e} kg/m, {:.4} m long, wave speed {:.0} m/s ({} nodes, contact time 2L/c = {:.3e} s), at {:.3} m/s, penalty contact with {} particles",
+                    i.mass,
+                    b.length,
+                    b.wave_speed,
+                    b.masses.len(),
+                    2.0 * b.length / b.wave_speed,
+                    i.speed,
+                    i.contacts.len()
+                ),
+            },
         },
         "implicit solver: none".to_string(),
     ];

@@ -171,6 +171,7 @@ fn rigid_impactor_conserves_momentum() {
         velocity: [33.0, 0.0],
         mass: 41.0,
         penalty: 0.25,
+        elastic: None,
     });
     let (model, info) = cpm::scene::build(&p, false).unwrap_or_else(|e| panic!("{e}"));
     let mut s = Explicit::new(model, info.dt, p.time.energy_tolerance).unwrap();

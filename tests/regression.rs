@@ -328,6 +328,7 @@ regression!(
     kalthoff_winkler_full_50,
     kalthoff_winkler_high,
     kalthoff_winkler_impactor,
+    kalthoff_winkler_full_projectile,
     zhou_single_notch,
     elastic_wave_strip,
     heat_sine_decay,

@@ -387,6 +387,22 @@ fn kalthoff_impactor_restarts_bit_identically_after_three_kills() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The elastic projectile: the bar's chain (node displacements and
+/// velocities) is part of the checkpoint.
+#[test]
+fn kalthoff_elastic_projectile_restarts_bit_identically_after_three_kills() {
+    let dir = scratch("kill3-proj");
+    let file = root().join("problems/kalthoff_winkler_full_projectile.toml");
+    let args = [
+        "--set",
+        "particles.spacing=2e-3",
+        "--set",
+        "output.checkpoint_every=30",
+    ];
+    three_kills_match(&dir, &file, &args, 210);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The high-speed scene: Johnson–Cook, adiabatic heat, the stability map
 /// and a shear band grown by loss of stability, with cohesion.
 #[test]

@@ -1,4 +1,5 @@
-//! A rigid flat-faced impactor in penalty contact with the body.
+//! A flat-faced impactor in penalty contact with the body: rigid, or an
+//! elastic bar.
 //!
 //! The face is the line through its end points moved by s ν, with ν the
 //! unit face normal pointing at the body (the direction of motion). A
@@ -15,6 +16,26 @@
 //! same central differences as the body; the contact force is part of the
 //! body's external work, and the impactor's kinetic energy plus the penalty
 //! energy ½ Σ k d² close the balance of the pair.
+//!
+//! **Elastic impactor** (`impactor.elastic`): the projectile is a bar of
+//! width w (the face length) along ν, density ρ_b, modulus E_b and length
+//! L = M/(ρ_b w), whose axial (plane) waves travel at c_b = √(E_b/ρ_b). It
+//! is a chain of n + 1 nodes at spacing Δx = L/n, node 0 the face, lumped
+//! masses ρ_b w Δx (half at the two ends) and springs k = E_b w/Δx:
+//! ```text
+//! m_0 ü_0 = −Σ_I k_I ⟨d_I⟩₊ + k (u_1 − u_0),
+//! m_j ü_j = k (u_{j+1} − 2u_j + u_{j−1}),   m_n ü_n = k (u_{n−1} − u_n),
+//! ```
+//! advanced by the body's central differences (s = u_0). n is the largest
+//! with c_b Δt/Δx ≤ [`COURANT`] = 0.8, so the chain's highest frequency
+//! 2c_b/Δx keeps ω Δt ≤ 1.6, inside the limit of 2 with the contact spring
+//! beside it (central differences on a uniform chain have no dispersion at
+//! c Δt = Δx and little near it: a coarser chain smears the release wave). On contact with a body of
+//! impedance Z_t = ρ c the face moves at v₀ Z_b/(Z_b + Z_t), Z_b = ρ_b c_b,
+//! until the release wave from the bar's free end returns after 2L/c_b
+//! (the one-dimensional impact of two bars; tests/impactor.rs). The body's
+//! balance is unchanged (the contact force is its external work); the
+//! bar's own energy is its kinetic plus spring energy.
 
 /// The impactor as the scene defines it.
 #[derive(Debug, Clone)]
@@ -29,10 +50,100 @@ pub struct Impactor {
     pub speed: f64,
     /// Contact particles and their penalty stiffness [N/m per m].
     pub contacts: Vec<(u32, f64)>,
+    /// The elastic bar (None: rigid).
+    pub bar: Option<Bar>,
+}
+
+/// The Courant number c_b Δt/Δx the chain of an elastic impactor is
+/// sized for (module docs).
+pub const COURANT: f64 = 0.8;
+
+/// The chain of an elastic impactor (module docs).
+#[derive(Debug, Clone)]
+pub struct Bar {
+    /// Node masses m_0 … m_n [kg/m] (node 0 the face).
+    pub masses: Vec<f64>,
+    /// Spring stiffness k = E_b w/Δx [N/m per m].
+    pub k: f64,
+    /// Node spacing Δx [m].
+    pub dx: f64,
+    /// Bar length L [m].
+    pub length: f64,
+    /// Axial wave speed c_b = √(E_b/ρ_b) [m/s].
+    pub wave_speed: f64,
+}
+
+impl Bar {
+    /// The chain of a bar of mass `mass` [kg/m], width `width`, modulus
+    /// `e` and density `rho` for the time step `dt`: the largest number of
+    /// elements with c_b Δt/Δx ≤ [`COURANT`] (at least one).
+    pub fn new(mass: f64, width: f64, e: f64, rho: f64, dt: f64) -> Self {
+        let length = mass / (rho * width);
+        let wave_speed = (e / rho).sqrt();
+        let n = ((COURANT * length / (wave_speed * dt)).floor() as usize).max(1);
+        let dx = length / n as f64;
+        let m = rho * width * dx;
+        let mut masses = vec![m; n + 1];
+        masses[0] = 0.5 * m;
+        masses[n] = 0.5 * m;
+        Bar {
+            masses,
+            k: e * width / dx,
+            dx,
+            length,
+            wave_speed,
+        }
+    }
+
+    /// Advances the chain by one central-difference velocity update:
+    /// v_j += dtn · f_j/m_j with the spring forces at `u` and the contact
+    /// force `contact` on node 0; `v_now` gets the nodes' velocity at tⁿ
+    /// by the weights of `mid`.
+    pub fn kick(
+        &self,
+        u: &[f64],
+        v: &mut [f64],
+        v_now: &mut [f64],
+        contact: f64,
+        dtn: f64,
+        mid: impl Fn(f64, f64) -> f64,
+    ) {
+        let n = self.masses.len() - 1;
+        for j in 0..=n {
+            let left = if j > 0 {
+                self.k * (u[j - 1] - u[j])
+            } else {
+                contact
+            };
+            let right = if j < n {
+                self.k * (u[j + 1] - u[j])
+            } else {
+                0.0
+            };
+            let old = v[j];
+            v[j] += dtn * (left + right) / self.masses[j];
+            v_now[j] = mid(old, v[j]);
+        }
+    }
+
+    /// Kinetic and spring energy of the chain at (u, v) [J/m].
+    pub fn energy(&self, u: &[f64], v: &[f64]) -> f64 {
+        let kinetic: f64 = self
+            .masses
+            .iter()
+            .zip(v)
+            .map(|(m, v)| 0.5 * m * v * v)
+            .sum();
+        let spring: f64 = u
+            .windows(2)
+            .map(|w| 0.5 * self.k * (w[1] - w[0]).powi(2))
+            .sum();
+        kinetic + spring
+    }
 }
 
 /// The impactor's state.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImpactorState {
     /// Displacement along the normal at tⁿ [m].
     pub s: f64,
@@ -44,6 +155,13 @@ pub struct ImpactorState {
     pub force: f64,
     /// Penalty energy ½ Σ k d² at tⁿ [J/m].
     pub penalty_energy: f64,
+    /// An elastic bar's node displacements u_0 … u_n at tⁿ (u_0 = s; empty
+    /// for a rigid impactor) [m].
+    pub bar_u: Vec<f64>,
+    /// Its node velocities at t^{n−½} (v_0 = v) [m/s].
+    pub bar_v: Vec<f64>,
+    /// Its node velocities at tⁿ [m/s].
+    pub bar_v_now: Vec<f64>,
 }
 
 impl Impactor {
@@ -90,6 +208,56 @@ impl Impactor {
             mass,
             speed,
             contacts,
+            bar: None,
+        }
+    }
+
+    /// The state at t = 0: at rest in its place, moving at the speed (every
+    /// node of a bar).
+    pub fn initial_state(&self) -> ImpactorState {
+        let nodes = self.bar.as_ref().map_or(0, |b| b.masses.len());
+        ImpactorState {
+            v: self.speed,
+            v_now: self.speed,
+            bar_u: vec![0.0; nodes],
+            bar_v: vec![self.speed; nodes],
+            bar_v_now: vec![self.speed; nodes],
+            ..Default::default()
+        }
+    }
+
+    /// The velocity update of the impactor at tⁿ (the contact force in
+    /// `state.force`): M s̈ = force (rigid), the chain's equations (bar).
+    pub fn kick(&self, state: &mut ImpactorState, dtn: f64, mid: impl Fn(f64, f64) -> f64) {
+        match &self.bar {
+            None => {
+                let v_old = state.v;
+                state.v += dtn * state.force / self.mass;
+                state.v_now = mid(v_old, state.v);
+            }
+            Some(bar) => {
+                bar.kick(
+                    &state.bar_u,
+                    &mut state.bar_v,
+                    &mut state.bar_v_now,
+                    state.force,
+                    dtn,
+                    mid,
+                );
+                state.v = state.bar_v[0];
+                state.v_now = state.bar_v_now[0];
+            }
+        }
+    }
+
+    /// The displacement update over dt: s += dt v (every node of a bar).
+    pub fn drift(&self, state: &mut ImpactorState, dt: f64) {
+        state.s += dt * state.v;
+        if self.bar.is_some() {
+            for (u, v) in state.bar_u.iter_mut().zip(&state.bar_v) {
+                *u += dt * v;
+            }
+            state.s = state.bar_u[0];
         }
     }
 
@@ -121,8 +289,30 @@ impl Impactor {
         state.penalty_energy = energy;
     }
 
-    /// Kinetic energy ½ M v² at velocity v.
+    /// Kinetic energy ½ M v² at velocity v (rigid).
     pub fn kinetic(&self, v: f64) -> f64 {
         0.5 * self.mass * v * v
+    }
+
+    /// The impactor's own energy at tⁿ [J/m]: ½ M v² (rigid), the chain's
+    /// kinetic plus spring energy (bar).
+    pub fn energy(&self, state: &ImpactorState) -> f64 {
+        match &self.bar {
+            None => self.kinetic(state.v_now),
+            Some(b) => b.energy(&state.bar_u, &state.bar_v_now),
+        }
+    }
+
+    /// Momentum along the normal at tⁿ [kg m/s per m].
+    pub fn momentum(&self, state: &ImpactorState) -> f64 {
+        match &self.bar {
+            None => self.mass * state.v_now,
+            Some(b) => b
+                .masses
+                .iter()
+                .zip(&state.bar_v_now)
+                .map(|(m, v)| m * v)
+                .sum(),
+        }
     }
 }

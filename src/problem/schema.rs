@@ -69,6 +69,22 @@ pub struct Impactor {
     /// contact spring's ω Δt at 0.5, inside the explicit stability limit.
     #[serde(default = "penalty")]
     pub penalty: f64,
+    /// An elastic projectile instead of a rigid one (absent: rigid): a bar
+    /// along the face normal, as wide as the face and as long as `mass`
+    /// makes it at this density, whose axial waves (speed √(E/ρ)) are
+    /// resolved in the step (src/physics/impactor.rs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elastic: Option<ElasticImpactor>,
+}
+
+/// The material of an elastic impactor.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticImpactor {
+    /// Young's modulus of the bar [Pa].
+    pub youngs_modulus: f64,
+    /// Density [kg/m³]; with `mass` and the face length it sets the length.
+    pub density: f64,
 }
 
 fn penalty() -> f64 {

@@ -918,6 +918,10 @@ pub(super) fn check_impactor(i: &super::schema::Impactor, out: &mut Vec<Diagnost
             fmt_num(i.penalty),
         );
     }
+    if let Some(e) = &i.elastic {
+        positive(out, "impactor.elastic.youngs_modulus", e.youngs_modulus);
+        positive(out, "impactor.elastic.density", e.density);
+    }
 }
 
 /// Checks the boundary condition `boundary[i]`.

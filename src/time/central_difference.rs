@@ -406,14 +406,7 @@ impl Explicit {
             delta_h: zeros,
         };
         let site_used = vec![false; model.growth.as_ref().map_or(0, |g| g.sites.len())];
-        let impactor = model
-            .impactor
-            .as_ref()
-            .map(|i| crate::physics::impactor::ImpactorState {
-                v: i.speed,
-                v_now: i.speed,
-                ..Default::default()
-            });
+        let impactor = model.impactor.as_ref().map(|i| i.initial_state());
         let mut s = Explicit {
             thermal,
             adaptive: None,
@@ -707,9 +700,7 @@ impl Explicit {
         self.state.energies.cohesive += cohesive_work;
         // The impactor: M s̈ = contact force, the same central differences.
         if let (Some(imp), Some(st)) = (&self.model.impactor, self.state.impactor.as_mut()) {
-            let v_old = st.v;
-            st.v += dtn * st.force / imp.mass;
-            st.v_now = mid(w, v_old, st.v);
+            imp.kick(st, dtn, |a, b| mid(w, a, b));
         }
         // vⁿ (weights `w` above; v⁰ itself at n = 0), and in the same
         // parallel pass the work increments of the balance: Δu·(f_int^{n−1} +
@@ -836,8 +827,8 @@ impl Explicit {
                 q[1] += self.state.dt * v[1];
             }
         }
-        if let Some(st) = self.state.impactor.as_mut() {
-            st.s += self.state.dt * st.v;
+        if let (Some(imp), Some(st)) = (&self.model.impactor, self.state.impactor.as_mut()) {
+            imp.drift(st, self.state.dt);
         }
         self.state.time += self.state.dt;
         self.state.dt_prev = self.state.dt;
@@ -1072,7 +1063,14 @@ impl Explicit {
         if model.cracks.is_some() != m.cracks.is_some() {
             return Err("the checkpoint's crack set does not match the scene's".into());
         }
-        if state.impactor.is_some() != m.impactor.is_some() {
+        let nodes = |i: &crate::physics::impactor::Impactor| i.bar.as_ref().map(|b| b.masses.len());
+        if state.impactor.is_some() != m.impactor.is_some()
+            || state
+                .impactor
+                .as_ref()
+                .zip(m.impactor.as_ref())
+                .is_some_and(|(s, i)| nodes(i).unwrap_or(0) != s.bar_u.len())
+        {
             return Err("the checkpoint's impactor does not match the scene's".into());
         }
         if let Some(v) = &model.shapes {
