@@ -73,7 +73,7 @@ pub struct Model {
     pub stability_every: usize,
     /// Crack initiation and growth during the run (None: cracks do not grow).
     pub growth: Option<crate::fracture::GrowthSettings>,
-    /// The rigid impactor (None: none).
+    /// The impactor, rigid or elastic (None: none).
     pub impactor: Option<crate::physics::impactor::Impactor>,
     /// The body's domain for the visibility criterion (None: convex, no
     /// notch or hole); grown cracks rebuild shape rows with it.

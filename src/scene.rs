@@ -93,6 +93,9 @@ pub enum BuildError {
     /// The heat system could not be set up.
     #[error("heat: {0}")]
     Heat(String),
+    /// The elastic impactor cannot be resolved stably in the step.
+    #[error("impactor: {0}")]
+    Impactor(String),
     /// The scene would need more memory than is available.
     #[error(
         "the scene needs about {:.2} GiB but only {:.2} GiB are available: coarsen particles.spacing{}",
@@ -519,17 +522,13 @@ pub fn constraint_rows(
 /// particle, and third directions (the rule of [`Constraints::new`]).
 fn dedupe_rows(rows: Vec<ConstraintRow>) -> Vec<ConstraintRow> {
     let mut kept: Vec<ConstraintRow> = Vec::new();
-    let mut per: std::collections::BTreeMap<usize, Vec<[f64; 2]>> = Default::default();
+    let mut per: std::collections::BTreeMap<usize, Vec<([f64; 2], usize)>> = Default::default();
     for r in rows {
-        let dirs = per.entry(r.particle).or_default();
-        if dirs.len() >= 2
-            || dirs
-                .iter()
-                .any(|d| (d[0] * r.dir[1] - d[1] * r.dir[0]).abs() < 1e-8)
-        {
+        let at = per.entry(r.particle).or_default();
+        if crate::physics::constraints::is_redundant(at, &r) {
             continue;
         }
-        dirs.push(r.dir);
+        at.push((r.dir, r.source));
         kept.push(r);
     }
     kept
@@ -794,7 +793,7 @@ fn build_on(
         stability_every,
     } = fracture(p, cracks, &lumped, h);
     let steps = time_steps(p, &rule, &transpose, &mut mass, material.as_ref());
-    let impactor = impactor(p, &particles, &on_boundary, &lumped, steps.dt, h);
+    let impactor = impactor(p, &particles, &on_boundary, &lumped, steps.dt, h)?;
     let model = Model {
         on_boundary,
         spacing: h,
@@ -999,25 +998,28 @@ fn loads(
             ramp: bc.ramp_time,
         });
     }
-    let rows = constraint_rows(p, s.particles, on_boundary, s.h, Phase::Explicit)?;
+    // Integrated rows get their weights before the redundant ones are
+    // dropped (the rule differs for them: `is_redundant`).
+    let integrate = |rows: Vec<ConstraintRow>| match p.discretization.constraints {
+        ps::ConstraintKind::Collocated => Ok(rows),
+        ps::ConstraintKind::Integrated => integrate_rows(p, rows, s),
+    };
+    let rows = integrate(constraint_rows(
+        p,
+        s.particles,
+        on_boundary,
+        s.h,
+        Phase::Explicit,
+    )?)?;
     let quasi_static_rows = match &p.quasi_static {
-        Some(_) => Some(dedupe_rows(constraint_rows(
+        Some(_) => Some(dedupe_rows(integrate(constraint_rows(
             p,
             s.particles,
             on_boundary,
             s.h,
             Phase::QuasiStatic,
-        )?)),
+        )?)?)),
         None => None,
-    };
-    let (rows, quasi_static_rows) = match p.discretization.constraints {
-        ps::ConstraintKind::Collocated => (rows, quasi_static_rows),
-        ps::ConstraintKind::Integrated => (
-            integrate_rows(p, rows, s)?,
-            quasi_static_rows
-                .map(|r| integrate_rows(p, r, s))
-                .transpose()?,
-        ),
     };
     let (constraints, redundant) =
         Constraints::new(rows, nodal, mass).map_err(BuildError::Factor)?;
@@ -1049,8 +1051,9 @@ fn loads(
 /// apart than 2h are not neighbours (a hole or notch interrupts the line);
 /// a particle with no neighbour keeps its collocation row. The integrals
 /// use the traction loads' rule (two Gauss points per piece of at most h/2).
-/// A value that varies along the line (`velocity_end`) is still read at
-/// the particle (exact for a constant value).
+/// A value that varies linearly along the line (`velocity_end`) is read at
+/// the hat's centroid, which is its hat mean. Two particles are neighbours
+/// only when the chord between them stays in the material.
 fn integrate_rows(
     p: &Problem,
     mut rows: Vec<ConstraintRow>,
@@ -1069,8 +1072,8 @@ fn integrate_rows(
     let mut sources: Vec<usize> = rows.iter().map(|r| r.source).collect();
     sources.sort_unstable();
     sources.dedup();
-    let mut weights: std::collections::BTreeMap<(usize, usize), Vec<(u32, f64)>> =
-        Default::default();
+    type Hat = (Vec<(u32, f64)>, [f64; 2]);
+    let mut weights: std::collections::BTreeMap<(usize, usize), Hat> = Default::default();
     let mut row = Vec::new();
     for src in sources {
         let t = tangent(src);
@@ -1084,9 +1087,12 @@ fn integrate_rows(
         on.sort_by(|&a, &b| along(a).total_cmp(&along(b)));
         on.dedup();
         for (k, &j) in on.iter().enumerate() {
+            // Neighbours along the line: within 2h and with the chord between
+            // them inside the material (not across a notch mouth or a hole).
             let near = |o: Option<&usize>| {
-                o.copied()
-                    .filter(|&i| geometry::dist(x(i), x(j)) <= 2.0 * s.h)
+                o.copied().filter(|&i| {
+                    geometry::dist(x(i), x(j)) <= 2.0 * s.h && s.vis.visible(x(j), x(i))
+                })
             };
             let prev = if k > 0 { near(on.get(k - 1)) } else { None };
             let next = near(on.get(k + 1));
@@ -1094,7 +1100,7 @@ fn integrate_rows(
                 continue;
             }
             let mut acc: std::collections::BTreeMap<u32, f64> = Default::default();
-            let mut total = 0.0;
+            let (mut total, mut centroid) = (0.0, [0.0; 2]);
             for o in [prev, next].into_iter().flatten() {
                 // ψ_J falls from 1 at X_J to 0 at X_o along the piece.
                 let (a, b) = (x(j), x(o));
@@ -1107,17 +1113,43 @@ fn integrate_rows(
                         *acc.entry(i).or_insert(0.0) += w * psi * n;
                     }
                     total += w * psi;
+                    centroid[0] += w * psi * q[0];
+                    centroid[1] += w * psi * q[1];
                 }
             }
             weights.insert(
                 (src, j),
-                acc.into_iter().map(|(i, c)| (i, c / total)).collect(),
+                (
+                    acc.into_iter().map(|(i, c)| (i, c / total)).collect(),
+                    [centroid[0] / total, centroid[1] / total],
+                ),
             );
         }
     }
     for r in &mut rows {
-        if let Some(w) = weights.get(&(r.source, r.particle)) {
+        if let Some((w, c)) = weights.get(&(r.source, r.particle)) {
             r.weights = Some(w.clone());
+            // A value linear along the segment (`velocity_end`): its hat
+            // mean is its value at the hat's centroid.
+            if let Some(bc) = p.boundary.get(r.source) {
+                if let ps::BoundaryKind::Velocity {
+                    velocity,
+                    velocity_end: Some(ve),
+                    ..
+                } = &bc.kind
+                {
+                    let seg = bc.segment;
+                    let d = [seg[1][0] - seg[0][0], seg[1][1] - seg[0][1]];
+                    let t = (((c[0] - seg[0][0]) * d[0] + (c[1] - seg[0][1]) * d[1])
+                        / (d[0] * d[0] + d[1] * d[1]))
+                        .clamp(0.0, 1.0);
+                    let v = [
+                        velocity[0] + t * (ve[0] - velocity[0]),
+                        velocity[1] + t * (ve[1] - velocity[1]),
+                    ];
+                    r.value = r.dir[0] * v[0] + r.dir[1] * v[1];
+                }
+            }
         }
     }
     Ok(rows)
@@ -1218,31 +1250,39 @@ fn impactor(
     lumped: &[f64],
     dt: f64,
     h: f64,
-) -> Option<crate::physics::impactor::Impactor> {
-    p.impactor.as_ref().map(|i| {
-        let mut imp = crate::physics::impactor::Impactor::new(
-            i.face,
-            i.velocity,
-            i.mass,
-            i.penalty,
-            particles,
-            on_boundary,
-            lumped,
-            dt,
-            0.5 * h,
-        );
-        if let Some(e) = &i.elastic {
-            let width = geometry::dist(i.face[0], i.face[1]);
-            imp.bar = Some(crate::physics::impactor::Bar::new(
+) -> Result<Option<crate::physics::impactor::Impactor>, BuildError> {
+    p.impactor
+        .as_ref()
+        .map(|i| {
+            let mut imp = crate::physics::impactor::Impactor::new(
+                i.face,
+                i.velocity,
                 i.mass,
-                width,
-                e.youngs_modulus,
-                e.density,
+                i.penalty,
+                particles,
+                on_boundary,
+                lumped,
                 dt,
-            ));
-        }
-        imp
-    })
+                0.5 * h,
+            );
+            if let Some(e) = &i.elastic {
+                let width = geometry::dist(i.face[0], i.face[1]);
+                let contact: f64 = imp.contacts.iter().map(|c| c.1).sum();
+                imp.bar = Some(
+                    crate::physics::impactor::Bar::new(
+                        i.mass,
+                        width,
+                        e.youngs_modulus,
+                        e.density,
+                        dt,
+                        contact,
+                    )
+                    .map_err(BuildError::Impactor)?,
+                );
+            }
+            Ok(imp)
+        })
+        .transpose()
 }
 
 /// The summary of the built model: `meta.title`, counts, the stable step,

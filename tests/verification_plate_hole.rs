@@ -52,6 +52,7 @@ struct Measure {
     radial_max: f64,
     /// σ_yy/S at (0, W) on the straight traction-free edge.
     edge_normal: f64,
+
     particles: usize,
 }
 

@@ -74,10 +74,10 @@ pub enum Basis {
     #[default]
     Linear,
     /// p = [1, ξ, η, ξ², ξη, η²]: reproduces quadratic fields, so the
-    /// gradient (and the stress) is first-order consistent too, also at a
-    /// boundary point, where the linear basis's one-sided fit has an O(ρ)
-    /// gradient error. Needs at least six particles in every support not
-    /// on one conic: a dilation of about 3.
+    /// gradient (and the stress) reproduces linear fields, and its error at
+    /// a boundary point, where the linear basis's one-sided fit has an O(ρ)
+    /// gradient error, is O(ρ²). Needs at least six particles in every
+    /// support not on one conic: dilation ≥ 2.5 (3 recommended).
     Quadratic,
 }
 
@@ -293,6 +293,32 @@ pub fn shape_row(
     vis: &dyn Visibility,
     row: &mut ShapeRow,
 ) -> Result<(), MlsError> {
+    shape_row_with(x, particles, grid, params, vis, true, row)
+}
+
+/// [`shape_row`] without the grazing retry: the strict visibility test
+/// only. A rebuilt row must be a subset of the stored one
+/// ([`rebuild_rows`]), which a grazing row need not be.
+pub fn shape_row_strict(
+    x: [f64; 2],
+    particles: &[[f64; 2]],
+    grid: &CellGrid,
+    params: MlsParams,
+    vis: &dyn Visibility,
+    row: &mut ShapeRow,
+) -> Result<(), MlsError> {
+    shape_row_with(x, particles, grid, params, vis, false, row)
+}
+
+fn shape_row_with(
+    x: [f64; 2],
+    particles: &[[f64; 2]],
+    grid: &CellGrid,
+    params: MlsParams,
+    vis: &dyn Visibility,
+    allow_grazing: bool,
+    row: &mut ShapeRow,
+) -> Result<(), MlsError> {
     row.clear();
     let rho = params.rho;
     let check_vis = vis.near_boundary(x, rho * std::f64::consts::SQRT_2);
@@ -307,7 +333,7 @@ pub fn shape_row(
             // feature smaller than the boundary's own polygonisation
             // error). Points whose support is regular never get here, so
             // their rows are those of the strict test.
-            Err(MlsError::SingularMoment { hidden, .. }) if hidden > 0 => {
+            Err(MlsError::SingularMoment { hidden, .. }) if allow_grazing && hidden > 0 => {
                 row.clear();
                 shape_row_in(
                     x, particles, grid, params, vis, check_vis, true, &mut w, row,
@@ -567,7 +593,9 @@ pub fn rebuild_rows(
             r.rows -= 1;
             continue;
         }
-        let ok = shape_row(points[g], particles, grid, params, vis, buf).is_ok();
+        // Strict visibility: a grazing row could hold particles the stored
+        // row does not, which the merge below cannot place.
+        let ok = shape_row_strict(points[g], particles, grid, params, vis, buf).is_ok();
         if !ok || gmax(&mut buf.iter().map(|x| x.2)) > DROP_AMPLIFICATION * old_max {
             if !drop {
                 // An interpolation table (the particles' own rows, for

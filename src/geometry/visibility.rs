@@ -92,11 +92,13 @@ impl Domain {
 }
 
 /// Fraction of the arc resolution by which a grazing segment may clip a
-/// boundary corner ([`Domain::segment_visible_grazing`]): 0.01 × the
-/// resolution is below the sagitta of a chord of the notch cap at the
-/// spacings used (11 µm for the 0.15 mm cap at 0.7 mm, against the 2 µm
-/// dip that hid the particles of the seed-13 support) and far below the
-/// width of any notch slot.
+/// boundary corner ([`Domain::segment_visible_grazing`]): 7 µm at 0.7 mm
+/// and 20 µm at 2 mm, against the 2 µm dip through the cap's corner that
+/// hid the particles of the seed-13 support and the 300 µm of a Kalthoff
+/// notch slot. The test is looser than the strict one in one more way: a
+/// crossing near *any* vertex is excused, so a segment passing two
+/// unrelated vertices within the tolerance is not blocked by either. It is
+/// used only for points whose strict support is singular.
 pub const GRAZE: f64 = 0.01;
 
 /// Whether the crossing `along` from vertex `v` on its edge is within

@@ -107,11 +107,12 @@ pub fn ramp(t: f64, t_r: f64) -> f64 {
     }
 }
 
-/// A set of collocated velocity constraints with the factored B M⁻¹ Bᵀ.
+/// A set of velocity constraints (collocated or integrated rows) with the
+/// factored B M⁻¹ Bᵀ.
 #[derive(Debug)]
 pub struct Constraints {
     rows: Vec<ConstraintRow>,
-    /// For each row: (particle I, N_I(X_J)).
+    /// For each row: (particle I, c_I) ([`ConstraintRow::entries`]).
     entries: Vec<Vec<(u32, f64)>>,
     schur: Option<DenseCholesky>,
     lambda: Vec<f64>,
@@ -132,10 +133,29 @@ pub struct Redundant {
     pub source: usize,
 }
 
+/// Whether the row `c` repeats what the rows already kept at its particle
+/// impose (`kept`: their directions and sources). A collocated row does
+/// when it is parallel to a kept direction (the first listed condition
+/// wins) or would be a third direction (two independent ones fix the
+/// particle). An integrated row (with [`ConstraintRow::weights`]) is the
+/// hat-weighted mean along its own line, so two lines meeting at a particle
+/// impose different conditions there and each keeps its hat (a line's
+/// multiplier space then holds the constants on every piece): it repeats
+/// only a kept row of the same source in a parallel direction. (On the
+/// patch with the roller line split into two collinear segments, dropping
+/// the second segment's end hat gave the same field to four digits, so
+/// this is the consistent rule rather than a measured fix.)
+pub fn is_redundant(kept: &[([f64; 2], usize)], c: &ConstraintRow) -> bool {
+    let parallel = |d: &[f64; 2]| (d[0] * c.dir[1] - d[1] * c.dir[0]).abs() < 1e-8;
+    if c.weights.is_some() {
+        kept.iter().any(|(d, src)| *src == c.source && parallel(d))
+    } else {
+        kept.len() >= 2 || kept.iter().any(|(d, _)| parallel(d))
+    }
+}
+
 impl Constraints {
-    /// Collects rows, dropping those parallel to a direction already
-    /// constrained at the same particle (the first listed condition wins), and
-    /// a third direction at a particle (two independent ones fix it).
+    /// Collects rows, dropping the redundant ones ([`is_redundant`]).
     pub fn new(
         candidates: Vec<ConstraintRow>,
         nodal: &ShapeTable,
@@ -143,20 +163,18 @@ impl Constraints {
     ) -> Result<(Self, Vec<Redundant>), FactorError> {
         let mut rows: Vec<ConstraintRow> = Vec::new();
         let mut dropped = Vec::new();
-        let mut per_particle: std::collections::BTreeMap<usize, Vec<[f64; 2]>> = Default::default();
+        let mut per_particle: std::collections::BTreeMap<usize, Vec<([f64; 2], usize)>> =
+            Default::default();
         for c in candidates {
-            let dirs = per_particle.entry(c.particle).or_default();
-            let parallel = dirs
-                .iter()
-                .any(|d| (d[0] * c.dir[1] - d[1] * c.dir[0]).abs() < 1e-8);
-            if parallel || dirs.len() >= 2 {
+            let kept = per_particle.entry(c.particle).or_default();
+            if is_redundant(kept, &c) {
                 dropped.push(Redundant {
                     particle: c.particle,
                     source: c.source,
                 });
                 continue;
             }
-            dirs.push(c.dir);
+            kept.push((c.dir, c.source));
             rows.push(c);
         }
         let entries: Vec<Vec<(u32, f64)>> = rows.iter().map(|r| r.entries(nodal)).collect();

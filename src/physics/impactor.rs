@@ -27,10 +27,12 @@
 //! m_j ü_j = k (u_{j+1} − 2u_j + u_{j−1}),   m_n ü_n = k (u_{n−1} − u_n),
 //! ```
 //! advanced by the body's central differences (s = u_0). n is the largest
-//! with c_b Δt/Δx ≤ [`COURANT`] = 0.8, so the chain's highest frequency
-//! 2c_b/Δx keeps ω Δt ≤ 1.6, inside the limit of 2 with the contact spring
-//! beside it (central differences on a uniform chain have no dispersion at
-//! c Δt = Δx and little near it: a coarser chain smears the release wave). On contact with a body of
+//! with c_b Δt/Δx ≤ [`COURANT`] = 0.8 (the chain's highest frequency
+//! 2c_b/Δx then gives ω Δt ≤ 1.6) and with the face node, whose half mass
+//! also carries the contact springs, inside the explicit limit with a 10%
+//! margin (Gershgorin; [`Bar::new`]); a bar too short for one such element
+//! is refused. Central differences on a uniform chain have no dispersion at
+//! c Δt = Δx and little near it: a coarser chain smears the release wave. On contact with a body of
 //! impedance Z_t = ρ c the face moves at v₀ Z_b/(Z_b + Z_t), Z_b = ρ_b c_b,
 //! until the release wave from the bar's free end returns after 2L/c_b
 //! (the one-dimensional impact of two bars; tests/impactor.rs). The body's
@@ -75,24 +77,54 @@ pub struct Bar {
 
 impl Bar {
     /// The chain of a bar of mass `mass` [kg/m], width `width`, modulus
-    /// `e` and density `rho` for the time step `dt`: the largest number of
-    /// elements with c_b Δt/Δx ≤ [`COURANT`] (at least one).
-    pub fn new(mass: f64, width: f64, e: f64, rho: f64, dt: f64) -> Self {
+    /// `e` and density `rho` for the time step `dt`, its face in contact
+    /// through springs of total stiffness `contact` (Σ k_I): the largest
+    /// number of elements n (Δx = L/n) with c_b Δt/Δx ≤ [`COURANT`] and
+    /// the face node inside the explicit limit with the contact springs,
+    /// by Gershgorin on its row of M⁻¹K:
+    ///
+    /// ```text
+    /// (2k + Σ k_I) Δt² / m_0 = 4 (c_b Δt/Δx)² + 2 Σk_I Δt²/(ρ_b w Δx) ≤ 4 · 0.9²
+    /// ```
+    ///
+    /// (m_0 = ρ_b w Δx/2, k = E_b w/Δx; a quadratic in 1/Δx). An error
+    /// when even one element breaks either bound (a bar too short, light
+    /// or soft for the step and the contact).
+    pub fn new(
+        mass: f64,
+        width: f64,
+        e: f64,
+        rho: f64,
+        dt: f64,
+        contact: f64,
+    ) -> Result<Self, String> {
         let length = mass / (rho * width);
         let wave_speed = (e / rho).sqrt();
-        let n = ((COURANT * length / (wave_speed * dt)).floor() as usize).max(1);
+        let a = wave_speed * dt;
+        let b = 2.0 * contact * dt * dt / (rho * width);
+        let limit = 4.0 * 0.81;
+        // Largest 1/Δx with 4a²y² + b y ≤ limit, and with a y ≤ COURANT.
+        let y_face = (-b + (b * b + 16.0 * a * a * limit).sqrt()) / (8.0 * a * a);
+        let y = y_face.min(COURANT / a);
+        let n = (length * y).floor() as usize;
+        if n == 0 {
+            return Err(format!(
+                "the elastic bar ({length:.3e} m long: mass / (density × face length)) is shorter than one element the step allows ({:.3e} m at the time step {dt:.3e} s, wave speed {wave_speed:.0} m/s, with its contact springs): raise impactor.mass, or use a rigid impactor",
+                1.0 / y
+            ));
+        }
         let dx = length / n as f64;
         let m = rho * width * dx;
         let mut masses = vec![m; n + 1];
         masses[0] = 0.5 * m;
         masses[n] = 0.5 * m;
-        Bar {
+        Ok(Bar {
             masses,
             k: e * width / dx,
             dx,
             length,
             wave_speed,
-        }
+        })
     }
 
     /// Advances the chain by one central-difference velocity update:

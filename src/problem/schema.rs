@@ -723,7 +723,8 @@ pub enum MlsBasis {
     Linear,
     /// [1, x, y, x², xy, y²]: reproduces quadratic fields, so the stress
     /// at a traction-free edge converges one order faster; needs
-    /// `dilation` ≥ 3 and costs about 2.5× the linear set-up and step.
+    /// `dilation` ≥ 2.5 (3 recommended) and Gauss 3×3 or more, and costs
+    /// 3.3–3.6× the default's solve on the Kirsch plate (docs/tradeoffs.md).
     Quadratic,
 }
 

@@ -460,6 +460,23 @@ pub(super) fn check_discretization(d: &Discretization, out: &mut Vec<Diagnostic>
             fmt_num(d.dilation),
         );
     }
+    if d.basis == super::schema::MlsBasis::Quadratic {
+        if d.integration != super::schema::Integration::Gauss {
+            push(
+                out,
+                "discretization.basis",
+                "\"quadratic\" needs integration = \"gauss\": the smoothed strain of nodal integration is consistent to linear fields only, so the quadratic basis gains nothing there",
+                "\"quadratic\"".to_string(),
+            );
+        } else if d.gauss_order < 3 {
+            push(
+                out,
+                "discretization.gauss_order",
+                "must be at least 3 with basis = \"quadratic\": with 2×2 points the quadrature error of the quadratic shape functions does not fall with the spacing (1.3% on a uniform patch; docs/verification.md)",
+                d.gauss_order.to_string(),
+            );
+        }
+    }
     if finite(out, "discretization.dilation", d.dilation)
         && !(d.dilation > 1.0 && d.dilation <= 6.0)
     {

@@ -1000,7 +1000,7 @@ fn band_step(
             for (xi, wi) in gp.iter().zip(&gw) {
                 let s = s0 + 0.5 * (xi + 1.0) * (s1 - s0);
                 let y = [a[0] + s * d[0], a[1] + s * d[1]];
-                if crate::discretization::mls::shape_row(
+                if crate::discretization::mls::shape_row_strict(
                     y,
                     &m.particles,
                     &m.grid,
