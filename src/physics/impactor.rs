@@ -199,9 +199,11 @@ pub struct ImpactorState {
 impl Impactor {
     /// The impactor of `face`, moving with `velocity` (its component along
     /// the face normal that points into the body, which holds the point
-    /// `inside`), in contact with the `on_boundary` particles in front of
-    /// the face within `tol` of its extent; `lumped` masses, time step dt,
-    /// penalty fraction κ.
+    /// `inside`), in contact with the `on_boundary` particles within `tol`
+    /// of the face's line and between its end points (before 2026-12-18
+    /// evening: within `tol` beyond them too, which on the Kalthoff plate
+    /// struck the corner above the notch mouth); `lumped` masses, time step
+    /// dt, penalty fraction κ.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         face: [[f64; 2]; 2],
@@ -230,7 +232,11 @@ impl Impactor {
             let r = [x[0] - face[0][0], x[1] - face[0][1]];
             let along = r[0] * t[0] + r[1] * t[1];
             let ahead = r[0] * normal[0] + r[1] * normal[1];
-            if along >= -tol && along <= l + tol && ahead.abs() <= tol {
+            // Between the face's end points (to round-off), as a boundary
+            // condition's segment selects: a particle just past an end, e.g.
+            // the corner across a notch mouth, is not struck by the face.
+            let ext = 1e-9 * l;
+            if along >= -ext && along <= l + ext && ahead.abs() <= tol {
                 contacts.push((i as u32, kappa * lumped[i] / (dt * dt)));
             }
         }
