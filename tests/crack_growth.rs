@@ -335,59 +335,102 @@ fn wang_2015_one_kalthoff_model_cracks_at_low_speed_and_bands_at_high_speed() {
     // there, against 8.5 deg at 1 mm (docs/validation.md), so the 70 +- 5
     // band is a statement about the model, not about one arrangement.
     p.particles.spacing = 0.5e-3;
-    let (s, worst) = run_with_balance(&p);
+    assert_brittle_across(&p, "16.5 m/s");
+    edge_speed(&mut p, Some(50.0));
+    p.particles.spacing = 1.0e-3;
+    p.time.end = 90.0e-6;
+    assert_arrested_band(&p, "50 m/s");
+}
+
+/// Runs `p` and asserts the low-speed outcome of the full model: one crack,
+/// started by the stress criterion, every particle mode I, 70 ± 5° at
+/// 10 mm, its tip at the top edge (y ≥ 99 mm), no dropped point, below c_R
+/// at every event, energy within 2% from 10 µs on.
+fn assert_brittle_across(p: &Problem, label: &str) {
+    let (s, worst) = run_with_balance(p);
     let (c, angle) = the_crack(&s);
     assert!(
         worst <= 0.02,
-        "16.5 m/s: energy balance {worst:.3e} of the input"
+        "{label}: energy balance {worst:.3e} of the input"
     );
-    assert!(c.by_stress, "16.5 m/s: started by loss of stability");
+    assert!(c.by_stress, "{label}: started by loss of stability");
     assert_eq!(c.mode, cpm::fracture::Mode::I);
-    assert_eq!(c.modes[1], 0, "16.5 m/s: mode II particles in the crack");
-    assert!(
-        (angle - 70.0).abs() <= 5.0,
-        "16.5 m/s: angle {angle:.1} deg"
-    );
+    assert_eq!(c.modes[1], 0, "{label}: mode II particles in the crack");
+    assert!((angle - 70.0).abs() <= 5.0, "{label}: angle {angle:.1} deg");
     assert!(
         c.tip[1] >= 0.099,
-        "16.5 m/s: the crack stopped at y = {:.1} mm",
+        "{label}: the crack stopped at y = {:.1} mm",
         c.tip[1] * 1e3
     );
     assert_eq!(s.state.rebuilt.dropped, 0, "dropped integration points");
+    let (_, cr) = wave_speeds(&s);
+    for h in &c.history {
+        let v = c.speed(h.0, p.fracture.speed_window);
+        assert!(
+            v.is_nan() || v < cr,
+            "{label}: crack speed {v:.0} m/s above c_R"
+        );
+    }
+}
+
+/// Runs `p` and asserts the high-speed outcome: one mode-II band, started
+/// by loss of stability, within 15° of the notch axis, arrested (no growth
+/// in the last 10 µs), below c_s at every event, energy within 2%.
+fn assert_arrested_band(p: &Problem, label: &str) {
+    let (s, worst) = run_with_balance(p);
+    let (c, angle) = the_crack(&s);
+    assert!(
+        worst <= 0.02,
+        "{label}: energy balance {worst:.3e} of the input"
+    );
+    assert!(!c.by_stress, "{label}: started by the stress criterion");
+    assert_eq!(c.mode, cpm::fracture::Mode::II);
+    assert_eq!(c.modes[0], 0, "{label}: mode I particles in the band");
+    assert!(angle.abs() <= 15.0, "{label}: angle {angle:.1} deg");
+    let last = c.history.last().expect("a grown band has events").0;
+    assert!(
+        last < s.state.time - 10.0e-6,
+        "{label}: the band still grew at {:.1} us",
+        last * 1e6
+    );
+    let (cs, _) = wave_speeds(&s);
+    for h in &c.history {
+        let v = c.speed(h.0, p.fracture.speed_window);
+        assert!(
+            v.is_nan() || v < cs,
+            "{label}: band speed {v:.0} m/s above c_s"
+        );
+    }
+}
+
+/// The shear and Rayleigh wave speeds of the model's material (Viktorov's
+/// approximation of c_R, within 0.5% for 0 ≤ ν ≤ 0.5).
+fn wave_speeds(s: &Explicit) -> (f64, f64) {
     let (lambda, mu) = s.model.material.lame();
     let rho = s.model.material.density();
     let nu = lambda / (2.0 * (lambda + mu));
     let cs = (mu / rho).sqrt();
-    // Viktorov's approximation of c_R, within 0.5% for 0 ≤ ν ≤ 0.5.
-    let cr = cs * (0.862 + 1.14 * nu) / (1.0 + nu);
-    for h in &c.history {
-        let v = c.speed(h.0, p.fracture.speed_window);
-        assert!(v.is_nan() || v < cr, "crack speed {v:.0} m/s above c_R");
-    }
+    (cs, cs * (0.862 + 1.14 * nu) / (1.0 + nu))
+}
 
-    edge_speed(&mut p, Some(50.0));
-    p.particles.spacing = 1.0e-3;
+/// The full model struck by the explicit elastic projectile
+/// (problems/kalthoff_winkler_full_projectile.toml, 1 mm): at the
+/// experiment's 33 m/s a mode-I crack at 70 ± 5° across the plate, and with
+/// only the speed raised to 100 m/s an arrested mode-II band (Kalthoff &
+/// Winkler 1987's transition with the impactor the source paper models).
+/// It can fail: before the impactor's contact stopped at the face's end
+/// points, the 33 m/s crack arrested at 10.6 mm (docs/validation.md).
+#[test]
+fn kalthoff_winkler_1987_elastic_projectile_cracks_at_33_and_bands_at_100() {
+    let mut p = shipped("kalthoff_winkler_full_projectile.toml");
+    assert_eq!(p.particles.spacing, 1.0e-3);
+    let imp = p.impactor.as_mut().expect("the scene has an impactor");
+    assert!(imp.elastic.is_some(), "the projectile is elastic");
+    assert_eq!(imp.velocity, [33.0, 0.0]);
+    assert_brittle_across(&p, "33 m/s");
+    p.impactor.as_mut().unwrap().velocity = [100.0, 0.0];
     p.time.end = 90.0e-6;
-    let (s, worst) = run_with_balance(&p);
-    let (c, angle) = the_crack(&s);
-    assert!(
-        worst <= 0.02,
-        "50 m/s: energy balance {worst:.3e} of the input"
-    );
-    assert!(!c.by_stress, "50 m/s: started by the stress criterion");
-    assert_eq!(c.mode, cpm::fracture::Mode::II);
-    assert_eq!(c.modes[0], 0, "50 m/s: mode I particles in the band");
-    assert!(angle.abs() <= 15.0, "50 m/s: angle {angle:.1} deg");
-    let last = c.history.last().expect("a grown band has events").0;
-    assert!(
-        last < s.state.time - 10.0e-6,
-        "the band still grew at {:.1} us",
-        last * 1e6
-    );
-    for h in &c.history {
-        let v = c.speed(h.0, p.fracture.speed_window);
-        assert!(v.is_nan() || v < cs, "band speed {v:.0} m/s above c_s");
-    }
+    assert_arrested_band(&p, "100 m/s");
 }
 
 /// A crack that leaves the plate has no tip inside it any more: every
