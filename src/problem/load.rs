@@ -277,7 +277,8 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
     if let Some(d) = &discretization {
         validate::check_discretization(d, &mut semantic);
         if let Some(g) = &geometry {
-            validate::check_visibility(g, d, &mut semantic);
+            let spacing = particles.as_ref().map(|p| p.spacing);
+            validate::check_visibility(g, d, spacing, &mut semantic);
         }
     }
     if let Some(m) = &material {

@@ -760,7 +760,8 @@ pub enum VisibilityKind {
     /// the shape functions there; where every void is wide compared with
     /// the support nothing across it is in a support anyway. Refused with
     /// `geometry.notches` (a slot narrower than the support would couple
-    /// its faces).
+    /// its faces) and with a hole narrower than a support
+    /// (src/problem/validate.rs, `check_visibility`).
     Cracks,
 }
 

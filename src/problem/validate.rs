@@ -16,7 +16,12 @@ pub fn validate(p: &Problem) -> Vec<Diagnostic> {
     check_geometry(&p.geometry, &mut out);
     check_particles(&p.particles, &mut out);
     check_discretization(&p.discretization, &mut out);
-    check_visibility(&p.geometry, &p.discretization, &mut out);
+    check_visibility(
+        &p.geometry,
+        &p.discretization,
+        Some(p.particles.spacing),
+        &mut out,
+    );
     check_material(&p.material, &mut out);
     for (i, b) in p.boundary.iter().enumerate() {
         check_boundary(i, b, &mut out);
@@ -438,15 +443,63 @@ pub(super) fn check_particles(p: &Particles, out: &mut Vec<Diagnostic>) {
     }
 }
 
-/// `discretization.visibility = "cracks"` is refused with notches.
-pub(super) fn check_visibility(g: &Geometry, d: &Discretization, out: &mut Vec<Diagnostic>) {
-    if d.visibility == super::schema::VisibilityKind::Cracks && !g.notches.is_empty() {
+/// `discretization.visibility = "cracks"` is refused with notches, and
+/// with a hole narrower than a support: a circle of radius below
+/// ρ = dilation × spacing, a polygon whose 2·area/perimeter (the radius
+/// for a circle, a small fraction of the length for a slit) is below ρ.
+/// Particles across such a void would share supports. (A slit cut into
+/// the outer polygon is not detected.)
+pub(super) fn check_visibility(
+    g: &Geometry,
+    d: &Discretization,
+    spacing: Option<f64>,
+    out: &mut Vec<Diagnostic>,
+) {
+    if d.visibility != super::schema::VisibilityKind::Cracks {
+        return;
+    }
+    if !g.notches.is_empty() {
         push(
             out,
             "discretization.visibility",
             "\"cracks\" cannot be used with geometry.notches: a notch slot narrower than the support would couple its faces",
             "\"cracks\"".to_string(),
         );
+    }
+    let Some(h) = spacing.filter(|h| h.is_finite() && *h > 0.0) else {
+        return;
+    };
+    let rho = d.dilation * h;
+    for (i, hole) in g.holes.iter().enumerate() {
+        let width = match hole {
+            super::schema::HoleSpec::Circle { radius, .. } => *radius,
+            super::schema::HoleSpec::Polygon { vertices } => {
+                let n = vertices.len();
+                let (mut area, mut perimeter) = (0.0, 0.0);
+                for k in 0..n {
+                    let (a, b) = (vertices[k], vertices[(k + 1) % n]);
+                    area += a[0] * b[1] - b[0] * a[1];
+                    perimeter += norm(sub(b, a));
+                }
+                if perimeter > 0.0 {
+                    area.abs() / perimeter
+                } else {
+                    0.0
+                }
+            }
+        };
+        if width.is_finite() && width < rho {
+            push(
+                out,
+                "discretization.visibility",
+                &format!(
+                    "\"cracks\" cannot be used with geometry.holes[{i}], whose radius (2·area/perimeter for a polygon) {} is below the support radius dilation × spacing = {}: particles across it would share supports",
+                    fmt_num(width),
+                    fmt_num(rho)
+                ),
+                "\"cracks\"".to_string(),
+            );
+        }
     }
 }
 
