@@ -463,17 +463,7 @@ pub fn constraint_rows(
         };
         for &i in &chosen {
             let along = match linear {
-                // v(s) = v₀ + s (v₁ − v₀), s the particle's position along the segment.
-                Some((v0, v1, c)) => {
-                    let d = [seg[1][0] - seg[0][0], seg[1][1] - seg[0][1]];
-                    let x = [particles[i][0] - seg[0][0], particles[i][1] - seg[0][1]];
-                    let s =
-                        ((x[0] * d[0] + x[1] * d[1]) / (d[0] * d[0] + d[1] * d[1])).clamp(0.0, 1.0);
-                    comps(
-                        c,
-                        [v0[0] + s * (v1[0] - v0[0]), v0[1] + s * (v1[1] - v0[1])],
-                    )
-                }
+                Some((v0, v1, c)) => comps(c, along_segment(seg, v0, v1, particles[i])),
                 None => dirs.clone(),
             };
             for &(dir, value) in &along {
@@ -532,6 +522,15 @@ fn dedupe_rows(rows: Vec<ConstraintRow>) -> Vec<ConstraintRow> {
         kept.push(r);
     }
     kept
+}
+
+/// A value linear along the segment `seg`, v(s) = v₀ + s (v₁ − v₀), at
+/// the point x (s its projection on the segment, clamped to [0, 1]).
+fn along_segment(seg: [[f64; 2]; 2], v0: [f64; 2], v1: [f64; 2], x: [f64; 2]) -> [f64; 2] {
+    let d = [seg[1][0] - seg[0][0], seg[1][1] - seg[0][1]];
+    let r = [x[0] - seg[0][0], x[1] - seg[0][1]];
+    let s = ((r[0] * d[0] + r[1] * d[1]) / (d[0] * d[0] + d[1] * d[1])).clamp(0.0, 1.0);
+    [v0[0] + s * (v1[0] - v0[0]), v0[1] + s * (v1[1] - v0[1])]
 }
 
 /// Is x on the segment a–b: perpendicular distance ≤ `tol` and its
@@ -1138,15 +1137,7 @@ fn integrate_rows(
                     ..
                 } = &bc.kind
                 {
-                    let seg = bc.segment;
-                    let d = [seg[1][0] - seg[0][0], seg[1][1] - seg[0][1]];
-                    let t = (((c[0] - seg[0][0]) * d[0] + (c[1] - seg[0][1]) * d[1])
-                        / (d[0] * d[0] + d[1] * d[1]))
-                        .clamp(0.0, 1.0);
-                    let v = [
-                        velocity[0] + t * (ve[0] - velocity[0]),
-                        velocity[1] + t * (ve[1] - velocity[1]),
-                    ];
+                    let v = along_segment(bc.segment, *velocity, *ve, *c);
                     r.value = r.dir[0] * v[0] + r.dir[1] * v[1];
                 }
             }

@@ -290,13 +290,14 @@ impl Impactor {
 
     /// The displacement update over dt: s += dt v (every node of a bar).
     pub fn drift(&self, state: &mut ImpactorState, dt: f64) {
-        state.s += dt * state.v;
-        if self.bar.is_some() {
-            for (u, v) in state.bar_u.iter_mut().zip(&state.bar_v) {
-                *u += dt * v;
-            }
-            state.s = state.bar_u[0];
+        if self.bar.is_none() {
+            state.s += dt * state.v;
+            return;
         }
+        for (u, v) in state.bar_u.iter_mut().zip(&state.bar_v) {
+            *u += dt * v;
+        }
+        state.s = state.bar_u[0];
     }
 
     /// Adds the contact forces at (u, state.s) to `f_ext`, and sets the

@@ -474,15 +474,10 @@ pub(super) fn check_visibility(
         let width = match hole {
             super::schema::HoleSpec::Circle { radius, .. } => *radius,
             super::schema::HoleSpec::Polygon { vertices } => {
-                let n = vertices.len();
-                let (mut area, mut perimeter) = (0.0, 0.0);
-                for k in 0..n {
-                    let (a, b) = (vertices[k], vertices[(k + 1) % n]);
-                    area += a[0] * b[1] - b[0] * a[1];
-                    perimeter += norm(sub(b, a));
-                }
+                let outline = Outline::new(vertices.clone());
+                let perimeter: f64 = outline.edges().map(|(a, b)| norm(sub(b, a))).sum();
                 if perimeter > 0.0 {
-                    area.abs() / perimeter
+                    outline.double_area().abs() / perimeter
                 } else {
                     0.0
                 }
