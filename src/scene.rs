@@ -73,6 +73,9 @@ pub enum BuildError {
     /// Shape functions could not be built.
     #[error("{0}")]
     Mls(MlsError),
+    /// The integration correction could not be built.
+    #[error("discretization.correction: {0}")]
+    Correction(crate::discretization::CorrectionError),
     /// The mass matrix failed.
     #[error("{0}")]
     Mass(MassError),
@@ -932,7 +935,28 @@ fn quadrature(p: &Problem, dom: &Domain, s: &Shapes) -> Result<Quadrature, Build
         )
         .map_err(BuildError::Mls)?
     };
-    let transpose = Transpose::new(&rule, s.particles.len());
+    let correction = if d.correction == ps::IntegrationCorrection::Variational {
+        let order = match d.basis {
+            ps::MlsBasis::Linear => crate::discretization::CorrectionOrder::Linear,
+            ps::MlsBasis::Quadratic => crate::discretization::CorrectionOrder::Quadratic,
+        };
+        Some(
+            crate::discretization::variational_correction(
+                &rule,
+                s.particles,
+                dom.boundary_loops(),
+                s.grid,
+                s.mls,
+                s.vis,
+                s.h,
+                order,
+            )
+            .map_err(BuildError::Correction)?,
+        )
+    } else {
+        None
+    };
+    let transpose = Transpose::new_corrected(&rule, s.particles.len(), correction);
     Ok(Quadrature {
         nodal,
         rule,
@@ -1058,7 +1082,7 @@ fn integrate_rows(
     mut rows: Vec<ConstraintRow>,
     s: &Shapes,
 ) -> Result<Vec<ConstraintRow>, BuildError> {
-    use crate::physics::traction::segment_quadrature;
+    use crate::discretization::quadrature::segment_quadrature;
     let tangent = |source: usize| -> [f64; 2] {
         if source < p.boundary.len() {
             let seg = p.boundary[source].segment;

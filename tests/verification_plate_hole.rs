@@ -573,14 +573,19 @@ const ACCURATE: &str = "basis = \"quadratic\"\ndilation = 3.0\nconstraints = \"i
 
 /// The quarter plate in the accurate configuration at h = a/5 … a/40.
 fn accurate_study(order: usize, arr: &str) -> Vec<Measure> {
+    accurate_study_with(order, arr, ACCURATE)
+}
+
+/// [`accurate_study`] with the `[discretization]` lines `config`.
+fn accurate_study_with(order: usize, arr: &str, config: &str) -> Vec<Measure> {
     let kref = reference();
     [1.0e-3, 0.5e-3, 0.25e-3, 0.125e-3]
         .iter()
         .map(|&h| {
             let chords = (FRAC_PI_2 * A / h).ceil() as usize;
-            let m = quarter_plate_with(h, "gauss", order, arr, chords, ACCURATE);
+            let m = quarter_plate_with(h, "gauss", order, arr, chords, config);
             eprintln!(
-                "accurate {order}x{order} {arr}: h = {h:.3e} ({} particles): σ_xx/S = {:.4} ({:+.2}% of {kref:.3}), σ_rr/S at the top {:+.4}, max |σ_rr|/S on the arc {:.4}, σ_yy/S at the free edge {:+.4}",
+                "{config:?} {order}x{order} {arr}: h = {h:.3e} ({} particles): σ_xx/S = {:.4} ({:+.2}% of {kref:.3}), σ_rr/S at the top {:+.4}, max |σ_rr|/S on the arc {:.4}, σ_yy/S at the free edge {:+.4}",
                 m.particles,
                 m.kt,
                 100.0 * (m.kt / kref - 1.0),
@@ -686,4 +691,78 @@ fn belytschko_lu_gu_1994_integrated_multipliers_pass_the_patch_test_at_a_free_co
     // rows fell back to collocation.
     assert!(collocated.iter().all(|&e| e > 3e-3), "{collocated:?}");
     assert!(collocated[1] > 0.8 * collocated[0], "{collocated:?}");
+}
+
+/// The accurate configuration with the variationally consistent
+/// correction instead of the 3×3 rule.
+const ACCURATE_VCI_2X2: &str = "basis = \"quadratic\"\ndilation = 3.0\nconstraints = \"integrated\"\nvisibility = \"cracks\"\nmass = \"consistent\"\ncorrection = \"variational\"";
+
+/// Quadratic basis with variationally consistent integration (Chen,
+/// Hillman & Rüter 2013) on Gauss 2×2, regular particles, h = a/5 … a/40.
+/// Without the correction 2×2 does not converge (3.331, 3.368, 3.227,
+/// 3.298 and 2.9% on the arc at a/40; refused since). Measured: σ_xx/S =
+/// 3.308, 3.304, 3.265, 3.262 (+2.1, +2.0, +0.8, +0.7%); max |σ_rr|/S on
+/// the arc 0.181, 0.072, 0.022, 0.0069 (orders 1.3, 1.7, 1.7).
+#[test]
+fn kirsch_howland_plate_with_hole_quadratic_vci_2x2_regular() {
+    assert_accurate(&accurate_study_with(2, "regular", ACCURATE_VCI_2X2));
+}
+
+/// As above on unstructured particles (without the correction: 8.1% on
+/// the arc at a/40). Measured: σ_xx/S = 3.107, 3.207, 3.228, 3.254 (−4.1,
+/// −1.0, −0.4, +0.5%); max |σ_rr|/S on the arc 0.224, 0.070, 0.032,
+/// 0.0090 (orders 1.7, 1.1, 1.8).
+#[test]
+fn kirsch_howland_plate_with_hole_quadratic_vci_2x2_unstructured() {
+    assert_accurate(&accurate_study_with(2, "unstructured", ACCURATE_VCI_2X2));
+}
+
+/// The linear patch of
+/// `belytschko_lu_gu_1994_integrated_multipliers_pass_the_patch_test_at_a_free_corner`
+/// (uniform tension S on the quarter strip, integrated constraints) with
+/// Gauss 2×2: variationally consistent integration (Chen, Hillman & Rüter
+/// 2013, IJNME 95:387) makes the rule satisfy Σ_g ∇̃N_I w_g = Σ_b N_I n w_b
+/// for every particle, so the exact uniform field is the discrete
+/// solution. Measured at h = 1 mm, σ_xx/S − 1 at (0, a) and σ_yy/S at the
+/// free corner: linear basis uncorrected −3.8e-3 / 1.9e-4 (regular) and
+/// −3.4e-2 / −1.6e-3 (unstructured); corrected 1.3e-6 / 2.0e-5 and
+/// 3.3e-6 / −3.4e-7; quadratic basis (dilation 3) corrected −5.3e-6 /
+/// 1.9e-4 and 4.5e-5 / 5.7e-6.
+#[test]
+fn chen_hillman_ruter_2013_vci_passes_the_patch_test_with_gauss_2x2() {
+    let geometry = format!(
+        "shape = {{ kind = \"polygon\", vertices = [[0.0, 0.0], [{HL:e}, 0.0], [{HL:e}, {HW:e}], [0.0, {HW:e}]] }}\nsymmetry = [ {{ point = [0.0, 0.0], normal = [0.0, -1.0] }}, {{ point = [0.0, 0.0], normal = [-1.0, 0.0] }} ]"
+    );
+    let boundary = format!(
+        "[[boundary]]\nkind = \"traction\"\nsegment = [[{HL:e}, 0.0], [{HL:e}, {HW:e}]]\ntraction = [{S:e}, 0.0]"
+    );
+    let integrated = "constraints = \"integrated\"";
+    let corrected = "constraints = \"integrated\"\ncorrection = \"variational\"";
+    let quadratic = "basis = \"quadratic\"\ndilation = 3.0\nconstraints = \"integrated\"\nmass = \"consistent\"\ncorrection = \"variational\"";
+    for arr in ["regular", "unstructured"] {
+        let plain = solve_with(&geometry, &boundary, 1.0e-3, "gauss", 2, arr, integrated);
+        eprintln!(
+            "patch, 2x2 {arr}, linear uncorrected: σ_xx/S − 1 = {:+.2e}, σ_yy/S at the free corner {:+.2e}",
+            plain.kt - 1.0,
+            plain.edge_normal
+        );
+        for (name, config) in [("linear", corrected), ("quadratic", quadratic)] {
+            let m = solve_with(&geometry, &boundary, 1.0e-3, "gauss", 2, arr, config);
+            eprintln!(
+                "patch, 2x2 {arr}, {name} corrected: σ_xx/S − 1 = {:+.2e}, σ_yy/S at the free corner {:+.2e}",
+                m.kt - 1.0,
+                m.edge_normal
+            );
+            // The identity holds to round-off for the domain and boundary
+            // sums the correction uses; what is left is the difference of
+            // two boundary rules of the same order on the roller lines
+            // (the integrated rows integrate between particle pairs, the
+            // correction along whole edges): measured 1e-6 … 2e-4, against
+            // 4e-3 … 3e-2 uncorrected.
+            assert!((m.kt - 1.0).abs() < 1e-4, "{name} {arr}: {m:?}");
+            assert!(m.edge_normal.abs() < 5e-4, "{name} {arr}: {m:?}");
+        }
+        // The defect the correction removes is there without it (> 0.2%).
+        assert!((plain.kt - 1.0).abs() > 2e-3, "{arr}: {plain:?}");
+    }
 }

@@ -329,6 +329,27 @@ pub fn cut_cell_points(
     true
 }
 
+/// Quadrature points (x, w) along the segment a–b: a 2-point Gauss rule on
+/// `⌈2 len / h⌉` equal pieces of length ≤ h/2 (exact for the linear part of
+/// N; the rest converges as O(h⁴)). Lazy: a segment far longer than the
+/// body (bad input) costs nothing until its first point fails.
+pub fn segment_quadrature(
+    seg: [[f64; 2]; 2],
+    spacing: f64,
+) -> impl Iterator<Item = ([f64; 2], f64)> {
+    let (a, b) = (seg[0], seg[1]);
+    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let pieces = ((2.0 * len / spacing).ceil() as usize).max(1);
+    let g = 0.5 / 3f64.sqrt();
+    let w = 0.5 * len / pieces as f64;
+    (0..pieces).flat_map(move |p| {
+        [0.5 - g, 0.5 + g].into_iter().map(move |s| {
+            let t = (p as f64 + s) / pieces as f64;
+            ([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])], w)
+        })
+    })
+}
+
 /// Builds the Gauss integration rule.
 pub fn gauss_rule(
     region: &dyn Region,

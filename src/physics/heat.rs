@@ -28,12 +28,12 @@
 use faer::sparse::{SparseColMat, SymbolicSparseColMat, Triplet};
 use rayon::prelude::*;
 
+use crate::discretization::quadrature::segment_quadrature;
 use crate::discretization::{
     shape_row, CellGrid, IntegrationRule, MlsError, MlsParams, Visibility,
 };
 use crate::physics::mass::assemble_scalar;
 use crate::physics::momentum::Transpose;
-use crate::physics::traction::segment_quadrature;
 
 /// How the temperature evolves.
 #[derive(Debug, Clone, Copy, Default, serde::Deserialize, serde::Serialize, PartialEq, Eq)]

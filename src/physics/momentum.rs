@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use crate::discretization::{IntegrationRule, ShapeTable};
+use crate::discretization::{GradientCorrection, IntegrationRule, ShapeTable};
 use crate::material::{Material, MaterialError, PointInput, PointOutput, Tensor2};
 
 /// Particle → integration points map for the gather: for particle I the
@@ -25,13 +25,49 @@ pub struct Transpose {
     pub point: Vec<u32>,
     /// Entry in the shape table.
     pub entry: Vec<u32>,
-    /// w_g ∇N_I(X_g).
+    /// w_g ∇N_I(X_g), or w_g ∇̃N_I(X_g) with the variationally consistent
+    /// correction (the test side only; the table keeps ∇N_I).
     pub wgrad: Vec<[f64; 2]>,
+    /// The test-gradient correction Ξ_I p(X) (`discretization.correction =
+    /// "variational"`), applied by [`Transpose::new_corrected`] and kept
+    /// through [`Transpose::refresh`].
+    pub correction: Option<GradientCorrection>,
+}
+
+/// w_g ∇̃N_I(X_g) of entry e (particle I) of row g: the table's gradient
+/// plus the correction where there is one.
+#[inline]
+fn test_gradient(
+    rule: &IntegrationRule,
+    correction: Option<&GradientCorrection>,
+    g: usize,
+    e: usize,
+    w: f64,
+) -> [f64; 2] {
+    let d = rule.shapes.grad[e];
+    match correction {
+        None => [w * d[0], w * d[1]],
+        Some(c) => {
+            let k = rule.shapes.index[e] as usize;
+            let x = c.at(k, rule.points[g]);
+            [w * (d[0] + x[0]), w * (d[1] + x[1])]
+        }
+    }
 }
 
 impl Transpose {
     /// Builds the map from a rule (counting sort: O(nnz)).
     pub fn new(rule: &IntegrationRule, n_particles: usize) -> Self {
+        Self::new_corrected(rule, n_particles, None)
+    }
+
+    /// [`Transpose::new`] with the test gradients corrected:
+    /// w_g (∇N_I(X_g) + Ξ_I p(X_g)) (src/discretization/consistency.rs).
+    pub fn new_corrected(
+        rule: &IntegrationRule,
+        n_particles: usize,
+        correction: Option<GradientCorrection>,
+    ) -> Self {
         let t = &rule.shapes;
         let mut start = vec![0usize; n_particles + 1];
         for &k in &t.index {
@@ -52,7 +88,7 @@ impl Transpose {
                 let s = fill[k];
                 point[s] = g as u32;
                 entry[s] = e as u32;
-                wgrad[s] = [w * t.grad[e][0], w * t.grad[e][1]];
+                wgrad[s] = test_gradient(rule, correction.as_ref(), g, e, w);
                 fill[k] += 1;
             }
         }
@@ -61,6 +97,7 @@ impl Transpose {
             point,
             entry,
             wgrad,
+            correction,
         }
     }
 
@@ -84,7 +121,7 @@ impl Transpose {
                 if let Some(s) =
                     (self.start[k]..self.start[k + 1]).find(|&s| self.entry[s] as usize == e)
                 {
-                    self.wgrad[s] = [w * t.grad[e][0], w * t.grad[e][1]];
+                    self.wgrad[s] = test_gradient(rule, self.correction.as_ref(), g, e, w);
                 }
             }
         }

@@ -313,6 +313,9 @@ pub fn parse_with(text: &str, file: &str, overrides: &[String]) -> Result<Proble
     if let Some(Some(i)) = &impactor {
         validate::check_impactor(i, &mut semantic);
     }
+    if let (Some(d), Some(f)) = (&discretization, &fracture) {
+        validate::check_correction(d, f, &mut semantic);
+    }
     if let Some(f) = &fracture {
         validate::check_fracture(f, matches!(&quasi_static, Some(Some(_))), &mut semantic);
     }

@@ -659,6 +659,9 @@ pub struct Discretization {
     /// Integration scheme.
     #[serde(default)]
     pub integration: Integration,
+    /// Correction of the test-function gradients at the Gauss points.
+    #[serde(default)]
+    pub correction: IntegrationCorrection,
     /// Gauss points per direction in each background cell (`gauss` only, 1..=8).
     /// Default 2: exact for the bilinear part and ≈4 points per particle.
     #[serde(default = "default_gauss_order")]
@@ -695,6 +698,7 @@ impl Default for Discretization {
             constraints: ConstraintKind::default(),
             visibility: VisibilityKind::default(),
             integration: Integration::default(),
+            correction: IntegrationCorrection::default(),
             gauss_order: default_gauss_order(),
             cell_factor: default_cell_factor(),
             mass: MassKind::default(),
@@ -774,6 +778,23 @@ pub enum Integration {
     Gauss,
     /// Stabilised conforming nodal integration (Chen et al. 2001): the fast option.
     Nodal,
+}
+
+/// Correction of the quadrature (src/discretization/consistency.rs).
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegrationCorrection {
+    /// The Gauss rule as it is.
+    #[default]
+    None,
+    /// Variationally consistent integration (Chen, Hillman & Rüter 2013):
+    /// the test gradients at the Gauss points are corrected so the rule
+    /// satisfies the divergence identity of the basis's order, which makes
+    /// the patch test pass to round-off with any `gauss_order` (quadratic
+    /// basis: 2×2 allowed). Gauss integration only; refused with cracks
+    /// (their faces would be boundaries of the identity that move); the
+    /// quasi-static tangent is then not symmetric (LU).
+    Variational,
 }
 
 /// Mass matrix kind.

@@ -22,6 +22,7 @@ pub fn validate(p: &Problem) -> Vec<Diagnostic> {
         Some(p.particles.spacing),
         &mut out,
     );
+    check_correction(&p.discretization, &p.fracture, &mut out);
     check_material(&p.material, &mut out);
     for (i, b) in p.boundary.iter().enumerate() {
         check_boundary(i, b, &mut out);
@@ -498,6 +499,26 @@ pub(super) fn check_visibility(
     }
 }
 
+/// `discretization.correction = "variational"` with cracks: refused (the
+/// crack faces are boundaries of the divergence identity the correction
+/// enforces, and they move).
+pub(super) fn check_correction(
+    d: &Discretization,
+    f: &super::schema::Fracture,
+    out: &mut Vec<Diagnostic>,
+) {
+    if d.correction == super::schema::IntegrationCorrection::Variational
+        && (f.growth || !f.initial_cracks.is_empty())
+    {
+        push(
+            out,
+            "discretization.correction",
+            "\"variational\" cannot be used with cracks (fracture.growth or fracture.initial_cracks): crack faces are boundaries of the divergence identity the correction enforces, and they move",
+            "\"variational\"".to_string(),
+        );
+    }
+}
+
 /// Checks the `discretization` section.
 pub(super) fn check_discretization(d: &Discretization, out: &mut Vec<Diagnostic>) {
     if d.basis == super::schema::MlsBasis::Quadratic && d.dilation.is_finite() && d.dilation < 2.5 {
@@ -516,14 +537,26 @@ pub(super) fn check_discretization(d: &Discretization, out: &mut Vec<Diagnostic>
                 "\"quadratic\" needs integration = \"gauss\": the smoothed strain of nodal integration is consistent to linear fields only, so the quadratic basis gains nothing there",
                 "\"quadratic\"".to_string(),
             );
-        } else if d.gauss_order < 3 {
+        } else if d.gauss_order < 3
+            && d.correction != super::schema::IntegrationCorrection::Variational
+        {
             push(
                 out,
                 "discretization.gauss_order",
-                "must be at least 3 with basis = \"quadratic\": with 2×2 points the quadrature error of the quadratic shape functions does not fall with the spacing (1.3% on a uniform patch; docs/verification.md)",
+                "must be at least 3 with basis = \"quadratic\" (or set correction = \"variational\"): with 2×2 points the quadrature error of the quadratic shape functions does not fall with the spacing (1.3% on a uniform patch; docs/verification.md)",
                 d.gauss_order.to_string(),
             );
         }
+    }
+    if d.correction == super::schema::IntegrationCorrection::Variational
+        && d.integration != super::schema::Integration::Gauss
+    {
+        push(
+            out,
+            "discretization.correction",
+            "\"variational\" needs integration = \"gauss\": nodal integration (SCNI) satisfies the integration constraint by construction",
+            "\"variational\"".to_string(),
+        );
     }
     if finite(out, "discretization.dilation", d.dilation)
         && !(d.dilation > 1.0 && d.dilation <= 6.0)

@@ -814,7 +814,13 @@ impl<S: QuasiStaticSystem> Newton<S> {
         let mut tangent = Tangent::new(model.rule(), model.transpose());
         tangent.assemble(model.rule(), model.transpose(), &tangents);
         let m = b_rows.len();
-        let system = SaddleSystem::new(&tangent, b_rows).map_err(NewtonError::Factor)?;
+        let mut system = SaddleSystem::new(&tangent, b_rows).map_err(NewtonError::Factor)?;
+        if model.transpose().correction.is_some() {
+            // The corrected test gradients make K unsymmetric (Petrov–
+            // Galerkin): the Cholesky route of K + αBᵀB would solve the
+            // wrong system.
+            system.force_lu();
+        }
         let stats = NewtonStats {
             symbolic_factorisations: 1,
             ..Default::default()

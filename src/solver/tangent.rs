@@ -18,6 +18,11 @@
 //! for associative J2 flow, but not for the rate-dependent JC branch with a
 //! one-sided slope, so K is stored in full (both triangles).
 //!
+//! With the variationally consistent correction (src/discretization/
+//! consistency.rs) the test gradient is ∇̃N_I = ∇N_I + Ξ_I p while F keeps
+//! the table's ∇N_J, so K_(I,i),(J,k) = Σ_g w_g ∂̃_j N_I A_ijkl ∂_l N_J:
+//! the corrected gradient on the row side only, and K is not symmetric.
+//!
 //! # Storage
 //!
 //! 2N × 2N compressed sparse columns (faer), dof (I, i) ↦ 2I + i. Particles
@@ -136,6 +141,7 @@ impl Tangent {
             "one tangent per integration point"
         );
         let t = &rule.shapes;
+        let corr = tr.correction.as_ref();
         let adj_start = &self.adj_start;
         let adj = &self.adj;
         // Split the value array into the disjoint (2 columns) block of each particle J.
@@ -163,7 +169,18 @@ impl Tangent {
                     block.iter_mut().for_each(|x| *x = 0.0);
                     for q in tr.start[jp]..tr.start[jp + 1] {
                         let g = tr.point[q] as usize;
-                        let wg = tr.wgrad[q]; // w_g ∇N_J(X_g)
+                        // w_g ∇N_J(X_g), the trial side: the table's
+                        // gradient (the transpose's cache holds the
+                        // corrected test gradient when there is a
+                        // correction).
+                        let wg = match corr {
+                            None => tr.wgrad[q],
+                            Some(_) => {
+                                let d = t.grad[tr.entry[q] as usize];
+                                let w = rule.weights[g];
+                                [w * d[0], w * d[1]]
+                            }
+                        };
                         let a = &tangents[g];
                         // c[k][i][j] = Σ_l A[2i+j][2k+l] (w ∂_l N_J)
                         let mut c = [[[0.0; 2]; 2]; 2];
@@ -177,7 +194,15 @@ impl Tangent {
                         }
                         for e in t.range(g) {
                             let p = pos[t.index[e] as usize] as usize;
-                            let dn = t.grad[e];
+                            // ∇̃N_I(X_g), the test side.
+                            let dn = match corr {
+                                None => t.grad[e],
+                                Some(c) => {
+                                    let d = t.grad[e];
+                                    let x = c.at(t.index[e] as usize, rule.points[g]);
+                                    [d[0] + x[0], d[1] + x[1]]
+                                }
+                            };
                             for (k, ck) in c.iter().enumerate() {
                                 let col = &mut block[k * 2 * m..(k + 1) * 2 * m];
                                 col[2 * p] += ck[0][0] * dn[0] + ck[0][1] * dn[1];
