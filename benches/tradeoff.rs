@@ -16,6 +16,7 @@ fn main() {
         ("Gauss 3x3", "gauss_order = 3"),
         ("Gauss 4x4", "gauss_order = 4"),
         ("Gauss 6x6", "gauss_order = 6"),
+        ("Gauss 2x2, corrected", "correction = \"variational\""),
         ("nodal (SCNI)", "integration = \"nodal\""),
     ] {
         println!(
@@ -27,6 +28,10 @@ fn main() {
     let schemes = [
         ("Gauss 2x2", "integration = \"gauss\"\ngauss_order = 2"),
         ("Gauss 3x3", "integration = \"gauss\"\ngauss_order = 3"),
+        (
+            "Gauss 2x2, corrected",
+            "integration = \"gauss\"\ngauss_order = 2\ncorrection = \"variational\"",
+        ),
         ("nodal (SCNI)", "integration = \"nodal\""),
     ];
     let c = strip_speed();

@@ -70,3 +70,23 @@ fn dolbow_1999_gauss_integration_error_falls_with_order() {
     assert!(r.windows(2).all(|w| w[1] < w[0]), "{r:?}");
     assert!(r[3] < r[0] / 50.0, "{r:?}");
 }
+
+/// Variationally consistent integration (Chen, Hillman & Rüter 2013,
+/// IJNME 95:387; `discretization.correction = "variational"`): the
+/// corrected test gradients satisfy Σ_g ∇̃N_I w_g = Σ_b N_I n w_b for every
+/// particle, so on the same unstructured patch the interior residual of
+/// Gauss 2×2 falls from about 10% of |P| h to round-off, as SCNI's.
+#[test]
+fn chen_hillman_ruter_2013_patch_test_gauss_2x2_corrected_unstructured() {
+    let plain = constant_stress("integration = \"gauss\"", "unstructured");
+    let res = constant_stress(
+        "integration = \"gauss\"\ncorrection = \"variational\"",
+        "unstructured",
+    );
+    eprintln!("Gauss 2x2 interior residual: plain {plain:.3e}, corrected {res:.3e} of |P| h");
+    // Round-off of sums of ~50 terms of size |P| h (with the correction's
+    // own 1×1 solves): 1e-12, as SCNI's bound.
+    assert!(res < 1e-12, "corrected residual {res:.3e}");
+    // The defect is there without the correction (measured 1.0e-1).
+    assert!(plain > 1e-2, "plain residual {plain:.3e}");
+}
