@@ -337,101 +337,103 @@ fn preload_then_impact_restarts_bit_identically_killed_in_both_phases() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Issue 16: the growth scene (band enrichment, traction-free), killed
-/// three times and resumed, is bit-identical (2 mm: 239 steps).
-#[test]
-fn kalthoff_growth_restarts_bit_identically_after_three_kills() {
-    let dir = scratch("kill3-kw");
-    let file = root().join("problems/kalthoff_winkler.toml");
-    let args = [
+/// [`three_kills_match`] on a shipped scene at 2 mm with a checkpoint
+/// every 30 steps and `extra` values (`--set` each), in scratch folder
+/// `tag`.
+fn three_kills_at_2mm(tag: &str, scene: &str, extra: &[&str], last: usize) {
+    let dir = scratch(tag);
+    let file = root().join(scene);
+    let mut args = vec![
         "--set",
         "particles.spacing=2e-3",
         "--set",
         "output.checkpoint_every=30",
     ];
-    three_kills_match(&dir, &file, &args, 210);
+    for e in extra {
+        args.push("--set");
+        args.push(e);
+    }
+    three_kills_match(&dir, &file, &args, last);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Issue 16: the growth scene (band enrichment, traction-free), killed
+/// three times and resumed, is bit-identical (2 mm: 239 steps).
+#[test]
+fn kalthoff_growth_restarts_bit_identically_after_three_kills() {
+    three_kills_at_2mm("kill3-kw", "problems/kalthoff_winkler.toml", &[], 210);
 }
 
 /// The particle representation with cut rows (`growth.cut`): the rebuilt
 /// and dropped shape rows are part of the checkpoint (its ModelState).
 #[test]
 fn kalthoff_particle_cracks_with_cut_rows_restart_bit_identically() {
-    let dir = scratch("kill3-kwp");
-    let file = root().join("problems/kalthoff_winkler.toml");
-    let args = [
-        "--set",
-        "particles.spacing=2e-3",
-        "--set",
-        "output.checkpoint_every=30",
-        "--set",
-        "fracture.enrichment=\"particle\"",
-    ];
-    three_kills_match(&dir, &file, &args, 210);
-    let _ = std::fs::remove_dir_all(&dir);
+    three_kills_at_2mm(
+        "kill3-kwp",
+        "problems/kalthoff_winkler.toml",
+        &["fracture.enrichment=\"particle\""],
+        210,
+    );
+}
+
+/// The variationally consistent correction with crack growth in the
+/// particle representation (whose cuts rebuild shape rows): the particles
+/// whose functions a rebuild changed lose their correction in the run,
+/// and the resumed run finds the same particles by comparing the
+/// checkpoint's tables with the scene's as built.
+#[test]
+fn kalthoff_growth_with_the_corrected_rule_restarts_bit_identically() {
+    three_kills_at_2mm(
+        "kill3-kwv",
+        "problems/kalthoff_winkler.toml",
+        &[
+            "discretization.correction=\"variational\"",
+            "fracture.enrichment=\"particle\"",
+        ],
+        210,
+    );
 }
 
 /// The explicit impactor's state (position, velocity, contact force) is
 /// part of the checkpoint.
 #[test]
 fn kalthoff_impactor_restarts_bit_identically_after_three_kills() {
-    let dir = scratch("kill3-imp");
-    let file = root().join("problems/kalthoff_winkler_impactor.toml");
-    let args = [
-        "--set",
-        "particles.spacing=2e-3",
-        "--set",
-        "output.checkpoint_every=30",
-    ];
-    three_kills_match(&dir, &file, &args, 210);
-    let _ = std::fs::remove_dir_all(&dir);
+    three_kills_at_2mm(
+        "kill3-imp",
+        "problems/kalthoff_winkler_impactor.toml",
+        &[],
+        210,
+    );
 }
 
 /// The elastic projectile: the bar's chain (node displacements and
 /// velocities) is part of the checkpoint.
 #[test]
 fn kalthoff_elastic_projectile_restarts_bit_identically_after_three_kills() {
-    let dir = scratch("kill3-proj");
-    let file = root().join("problems/kalthoff_winkler_full_projectile.toml");
-    let args = [
-        "--set",
-        "particles.spacing=2e-3",
-        "--set",
-        "output.checkpoint_every=30",
-    ];
-    three_kills_match(&dir, &file, &args, 210);
-    let _ = std::fs::remove_dir_all(&dir);
+    three_kills_at_2mm(
+        "kill3-proj",
+        "problems/kalthoff_winkler_full_projectile.toml",
+        &[],
+        210,
+    );
 }
 
 /// The high-speed scene: Johnson–Cook, adiabatic heat, the stability map
 /// and a shear band grown by loss of stability, with cohesion.
 #[test]
 fn kalthoff_high_speed_band_restarts_bit_identically_after_three_kills() {
-    let dir = scratch("kill3-high");
-    let file = root().join("problems/kalthoff_winkler_high.toml");
-    let args = [
-        "--set",
-        "particles.spacing=2e-3",
-        "--set",
-        "output.checkpoint_every=30",
-    ];
-    three_kills_match(&dir, &file, &args, 210);
-    let _ = std::fs::remove_dir_all(&dir);
+    three_kills_at_2mm(
+        "kill3-high",
+        "problems/kalthoff_winkler_high.toml",
+        &[],
+        210,
+    );
 }
 
 /// The Zhou–Ravichandran–Rosakis plate (2 mm: 280 steps).
 #[test]
 fn zhou_band_restarts_bit_identically_after_three_kills() {
-    let dir = scratch("kill3-zhou");
-    let file = root().join("problems/zhou_single_notch.toml");
-    let args = [
-        "--set",
-        "particles.spacing=2e-3",
-        "--set",
-        "output.checkpoint_every=30",
-    ];
-    three_kills_match(&dir, &file, &args, 270);
-    let _ = std::fs::remove_dir_all(&dir);
+    three_kills_at_2mm("kill3-zhou", "problems/zhou_single_notch.toml", &[], 270);
 }
 
 #[test]

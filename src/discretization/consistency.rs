@@ -40,6 +40,15 @@
 //! The tangent K_IJ = Σ_g w_g ∇̃N_I · A · ∇N_J is then not symmetric, and
 //! the internal force is not the exact gradient of the stored energy (the
 //! difference is the quadrature error the correction removes).
+//!
+//! # Cracks
+//! The correction is computed for the uncracked body at build (refused
+//! with pre-cracks, which cut supports there). A crack grown later is
+//! carried by enriched unknowns, whose test functions are not corrected
+//! (their identity would need the crack faces as boundaries); where a cut
+//! rebuilds shape rows (the particle representation), every particle with
+//! a changed entry loses its Ξ_I ([`GradientCorrection::clear`]), so no
+//! correction is applied to a function it was not computed for.
 
 // The small dense loops below index as the formulas do (M_I[a][b], r_I[c][a]).
 #![allow(clippy::needless_range_loop)]
@@ -119,6 +128,13 @@ impl GradientCorrection {
             xi[0][0] * p[0] + xi[0][1] * p[1] + xi[0][2] * p[2],
             xi[1][0] * p[0] + xi[1][1] * p[1] + xi[1][2] * p[2],
         ]
+    }
+
+    /// Removes particle i's correction (Ξ_I = 0): its test gradient is the
+    /// plain one from then on. Used when a crack changes N_I, for which Ξ_I
+    /// was not computed.
+    pub fn clear(&mut self, i: usize) {
+        self.xi[i] = [[0.0; 3]; 2];
     }
 
     /// The largest |Ξ_I p| relative to h⁻¹ over the particles' own

@@ -127,6 +127,26 @@ impl Transpose {
         }
     }
 
+    /// Drops the test-gradient correction of the given particles (a crack
+    /// changed their shape functions, for which it was not computed) and
+    /// refreshes every slot of theirs; nothing without a correction.
+    pub fn drop_correction(&mut self, rule: &IntegrationRule, particles: &[u32]) {
+        let Some(c) = self.correction.as_mut() else {
+            return;
+        };
+        for &i in particles {
+            c.clear(i as usize);
+        }
+        let c = self.correction.as_ref();
+        for &i in particles {
+            let i = i as usize;
+            for s in self.start[i]..self.start[i + 1] {
+                let g = self.point[s] as usize;
+                self.wgrad[s] = test_gradient(rule, c, g, self.entry[s] as usize, rule.weights[g]);
+            }
+        }
+    }
+
     /// The row-sum lumped L2 projection of a point field onto particle J,
     /// s̄_J = Σ_g ω_g s_g / Σ_g ω_g with ω_g = w_g max(N_J(X_g), 0) over
     /// the points in J's support, for K components at once (`value(g)`);

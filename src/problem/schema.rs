@@ -791,8 +791,10 @@ pub enum IntegrationCorrection {
     /// the test gradients at the Gauss points are corrected so the rule
     /// satisfies the divergence identity of the basis's order, which makes
     /// the patch test pass to round-off with any `gauss_order` (quadratic
-    /// basis: 2×2 allowed). Gauss integration only; refused with cracks
-    /// (their faces would be boundaries of the identity that move); the
+    /// basis: 2×2 allowed). Gauss integration only; refused with
+    /// `fracture.initial_cracks`. Computed for the uncracked body: the enriched unknowns of cracks are not corrected,
+    /// and a particle whose shape function a crack's row rebuild changes
+    /// (the particle representation's cuts) loses its correction. The
     /// quasi-static tangent is then not symmetric (LU).
     Variational,
 }

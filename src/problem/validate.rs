@@ -499,21 +499,23 @@ pub(super) fn check_visibility(
     }
 }
 
-/// `discretization.correction = "variational"` with cracks: refused (the
-/// crack faces are boundaries of the divergence identity the correction
-/// enforces, and they move).
+/// `discretization.correction = "variational"` with
+/// `fracture.initial_cracks`: refused (a pre-crack cuts the supports at
+/// build, so the divergence identity the correction enforces would need
+/// the crack faces as boundaries; cracks that grow later are handled, see
+/// src/discretization/consistency.rs).
 pub(super) fn check_correction(
     d: &Discretization,
     f: &super::schema::Fracture,
     out: &mut Vec<Diagnostic>,
 ) {
     if d.correction == super::schema::IntegrationCorrection::Variational
-        && (f.growth || !f.initial_cracks.is_empty())
+        && !f.initial_cracks.is_empty()
     {
         push(
             out,
             "discretization.correction",
-            "\"variational\" cannot be used with cracks (fracture.growth or fracture.initial_cracks): crack faces are boundaries of the divergence identity the correction enforces, and they move",
+            "\"variational\" cannot be used with fracture.initial_cracks: a pre-crack cuts the supports at build, and the crack faces would be boundaries of the divergence identity the correction enforces (cracks grown from notches are allowed)",
             "\"variational\"".to_string(),
         );
     }

@@ -1088,6 +1088,19 @@ impl Explicit {
         let m = &mut self.model;
         m.cracks = model.cracks;
         if let Some(v) = model.shapes {
+            if m.transpose.correction.is_some() {
+                // The particles a crack's rebuild changed lost their
+                // correction in the run: those with an entry that differs
+                // from the scene's table as built.
+                let t = &m.rule.shapes;
+                let mut changed: Vec<u32> = (0..t.n.len())
+                    .filter(|&e| t.n[e] != v.rule_n[e] || t.grad[e] != v.rule_grad[e])
+                    .map(|e| t.index[e])
+                    .collect();
+                changed.sort_unstable();
+                changed.dedup();
+                m.transpose.drop_correction(&m.rule, &changed);
+            }
             m.rule.shapes.n = v.rule_n;
             m.rule.shapes.grad = v.rule_grad;
             m.nodal.n = v.nodal_n;

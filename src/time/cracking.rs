@@ -818,6 +818,18 @@ impl Growth<'_> {
         });
         rows.sort_unstable();
         rows.dedup();
+        // With the variationally consistent correction: the entries before
+        // the rebuild, so the particles whose functions it changes lose
+        // their correction (src/discretization/consistency.rs).
+        let before: Vec<(usize, f64, [f64; 2])> = if m.transpose.correction.is_some() {
+            let t = &m.rule.shapes;
+            rows.iter()
+                .flat_map(|&g| t.range(g))
+                .map(|e| (e, t.n[e], t.grad[e]))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let a = crate::discretization::mls::rebuild_rows(
             &mut m.rule.shapes,
             rows,
@@ -864,6 +876,17 @@ impl Growth<'_> {
                 m.rule.shapes.zero_row(g);
                 raised += 1;
             }
+        }
+        if !before.is_empty() {
+            let t = &m.rule.shapes;
+            let mut changed: Vec<u32> = before
+                .iter()
+                .filter(|&&(e, n, d)| t.n[e] != n || t.grad[e] != d)
+                .map(|&(e, _, _)| t.index[e])
+                .collect();
+            changed.sort_unstable();
+            changed.dedup();
+            m.transpose.drop_correction(&m.rule, &changed);
         }
         m.transpose.refresh(&m.rule, rows);
         rows.clear();
