@@ -1351,8 +1351,21 @@ fn computes(p: &Problem, model: &Model, visibility: bool) -> Vec<String> {
             if model.nodal_integration {
                 "stabilised conforming nodal (SCNI)".to_string()
             } else {
+                // The default (linear basis, no correction) keeps its
+                // line; the options say themselves.
+                let basis = match d.basis {
+                    ps::MlsBasis::Linear => "",
+                    ps::MlsBasis::Quadratic => ", quadratic basis",
+                };
+                let correction = match &model.transpose.correction {
+                    None => String::new(),
+                    Some(c) => format!(
+                        ", variationally consistent test gradients (largest correction {:.2e} / h)",
+                        c.largest()
+                    ),
+                };
                 format!(
-                    "Gauss {}x{} per background cell",
+                    "Gauss {}x{} per background cell{basis}{correction}",
                     d.gauss_order, d.gauss_order
                 )
             }
