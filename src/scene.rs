@@ -232,7 +232,8 @@ pub fn domain(p: &Problem) -> Result<Domain, BuildError> {
 /// particle for Gauss, one for nodal) and their transpose, each entry
 /// ≈ 28 B (index, N, ∇N) + 24 B (transpose); π d² entries per row for a
 /// circular support of dilation d (4 d² rectangular); the consistent mass
-/// about 4π d² entries per column, its factor about 4× that.
+/// about 4π d² entries per column, its factor about 4× that; with a
+/// quasi-static phase the tangent, its saddle system and their factor.
 pub fn memory_estimate(p: &Problem, area: f64) -> u64 {
     let h = p.particles.spacing;
     let n = area / (h * h);
@@ -251,6 +252,26 @@ pub fn memory_estimate(p: &Problem, area: f64) -> u64 {
     let mut bytes = n * (row * 28.0 + q * row * (28.0 + 24.0) + q * 200.0 + 300.0);
     if p.discretization.mass == ps::MassKind::Consistent {
         bytes += n * (4.0 * row) * 16.0 * 5.0;
+    }
+    if p.quasi_static.is_some() {
+        // The tangent K couples particles within two supports: 4 entries
+        // (2×2 dofs) per neighbour pair, 16 B each (value and index); its
+        // saddle copy, factor and workspace come to about 10× K on the
+        // Cholesky + Uzawa route and 33× on the LU route (the unsymmetric
+        // tangent of the correction), measured on the Kirsch plate
+        // (docs/verification.md): 29–33 kB per particle at dilation 2 for
+        // 50k–200k particles, 61 kB (Cholesky) and about 225 kB (LU) at
+        // dilation 3.
+        let pairs = match p.discretization.support {
+            ps::Support::Circular => std::f64::consts::PI * (2.0 * d) * (2.0 * d),
+            ps::Support::Rectangular => (4.0 * d) * (4.0 * d),
+        };
+        let factor = if p.discretization.correction == ps::IntegrationCorrection::Variational {
+            33.0
+        } else {
+            10.0
+        };
+        bytes += n * 4.0 * pairs * 16.0 * factor;
     }
     bytes as u64
 }
