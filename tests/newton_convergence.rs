@@ -13,6 +13,11 @@ use cpm::solver::tangent::Tangent;
 /// 20 × 20 mm plate, 4 mm edge notch (0.5 mm wide) at mid-height, clamped
 /// at the bottom, top edge pulled by `pull` [m] in y (x free).
 fn notched_plate(h: f64, pull: f64) -> Model {
+    notched_plate_with(h, pull, "")
+}
+
+/// [`notched_plate`] with `discretization` as the `[discretization]` lines.
+fn notched_plate_with(h: f64, pull: f64, discretization: &str) -> Model {
     let text = format!(
         r#"
 [geometry]
@@ -21,6 +26,8 @@ notches = [ {{ start = [0.0, 0.01], direction = [1.0, 0.0], length = 0.004, widt
 [particles]
 spacing = {h:e}
 arrangement = "regular"
+[discretization]
+{discretization}
 [material]
 model = "neo_hookean"
 density = 7800.0
@@ -190,7 +197,29 @@ fn notched_plate_converges_quadratically() {
 /// fixed: (f_int(u + εv) − f_int(u − εv)) / 2ε = K v + O(ε²).
 #[test]
 fn tangent_matches_central_differences() {
-    let model = notched_plate(1.0e-3, 2.0e-5);
+    let rel = tangent_fd_error(notched_plate(1.0e-3, 2.0e-5));
+    // 1e-6: 400× the measured 2.3e-9 (round-off and O(ε²) truncation); a
+    // wrong index pair or a missing geometric term in K gives O(1e-2..1).
+    assert!(rel < 1e-6, "{rel}");
+}
+
+/// The same with the variationally consistent correction (Chen, Hillman &
+/// Rüter 2013; non-zero at the notch's cut cells and the boundary): f_int
+/// gathers the corrected test gradients, so K_(I,J) = Σ_g w_g ∇̃N_I A ∇N_J
+/// is unsymmetric. Measured 2.5e-9; with the plain gradient on K's rows it
+/// misses by 7.8e-2.
+#[test]
+fn chen_hillman_ruter_2013_corrected_tangent_matches_central_differences() {
+    let model = notched_plate_with(1.0e-3, 2.0e-5, "correction = \"variational\"");
+    assert!(model.transpose.correction.is_some());
+    let rel = tangent_fd_error(model);
+    // As above: round-off and O(ε²) truncation.
+    assert!(rel < 1e-6, "{rel}");
+}
+
+/// ‖K v − FD‖/‖K v‖ at a plastic state of the notched plate (see
+/// [`tangent_matches_central_differences`]).
+fn tangent_fd_error(model: Model) -> f64 {
     let n = model.n();
     let params = NewtonParams {
         load_steps: 2,
@@ -282,9 +311,7 @@ fn tangent_matches_central_differences() {
     }
     let rel = (num / den).sqrt();
     eprintln!("relative ‖K v − FD‖ / ‖K v‖ = {rel:.3e} ({yielding} yielding points)");
-    // 1e-6: 200× the measured 4.3e-9 (round-off and O(ε²) truncation); a
-    // wrong index pair or a missing geometric term in K gives O(1e-2..1).
-    assert!(rel < 1e-6, "{rel}");
+    rel
 }
 
 /// Cut-back: the whole pull in one increment with at most 6 iterations per
