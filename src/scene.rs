@@ -257,21 +257,16 @@ pub fn memory_estimate(p: &Problem, area: f64) -> u64 {
         // The tangent K couples particles within two supports: 4 entries
         // (2×2 dofs) per neighbour pair, 16 B each (value and index); its
         // saddle copy, factor and workspace come to about 10× K on the
-        // Cholesky + Uzawa route and 33× on the LU route (the unsymmetric
-        // tangent of the correction), measured on the Kirsch plate
-        // (docs/verification.md): 29–33 kB per particle at dilation 2 for
-        // 50k–200k particles, 61 kB (Cholesky) and about 225 kB (LU) at
-        // dilation 3.
+        // Cholesky + Uzawa route (with or without the correction's FGMRES),
+        // measured on the Kirsch plate (docs/performance.md): 29–33 kB per
+        // particle at dilation 2 for 50k–200k particles, 61 kB at dilation
+        // 3. (A fall-back to LU, where K + αBᵀB is not positive definite,
+        // takes about 3× that: not estimated.)
         let pairs = match p.discretization.support {
             ps::Support::Circular => std::f64::consts::PI * (2.0 * d) * (2.0 * d),
             ps::Support::Rectangular => (4.0 * d) * (4.0 * d),
         };
-        let factor = if p.discretization.correction == ps::IntegrationCorrection::Variational {
-            33.0
-        } else {
-            10.0
-        };
-        bytes += n * 4.0 * pairs * 16.0 * factor;
+        bytes += n * 4.0 * pairs * 16.0 * 10.0;
     }
     bytes as u64
 }

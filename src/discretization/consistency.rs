@@ -37,7 +37,8 @@
 //! Only the test side is corrected (Petrov–Galerkin): the deformation
 //! gradient keeps the uncorrected ∇N_J, which reproduces the basis's
 //! fields; the corrected ones do not (Σ_I u_I Ξ_I p ≠ 0 for a linear u).
-//! The tangent K_IJ = Σ_g w_g ∇̃N_I · A · ∇N_J is then not symmetric, and
+//! The tangent K_IJ = Σ_g w_g ∇̃N_I · A · ∇N_J is then not symmetric (the
+//! Newton solver uses FGMRES, src/solver/newton.rs), and
 //! the internal force is not the exact gradient of the stored energy (the
 //! difference is the quadrature error the correction removes).
 //!

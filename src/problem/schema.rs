@@ -795,7 +795,8 @@ pub enum IntegrationCorrection {
     /// `fracture.initial_cracks`. Computed for the uncracked body: the enriched unknowns of cracks are not corrected,
     /// and a particle whose shape function a crack's row rebuild changes
     /// (the particle representation's cuts) loses its correction. The
-    /// quasi-static tangent is then not symmetric (LU).
+    /// quasi-static tangent is then not symmetric (FGMRES preconditioned
+    /// by the Cholesky route).
     Variational,
 }
 

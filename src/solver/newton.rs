@@ -250,8 +250,15 @@ pub struct SaddleSystem {
     lu: Option<LuParts>,
     augmented: Option<Augmented>,
     factored: bool,
-    /// Uzawa iterations of the last solve (0 for LU).
+    /// K is unsymmetric (the variationally consistent correction): the
+    /// Cholesky route is then the preconditioner of FGMRES on the saddle
+    /// matrix ([`SaddleSystem::set_unsymmetric`]).
+    unsymmetric: bool,
+    /// Uzawa iterations of the last solve (0 for LU; summed over the
+    /// preconditioner applications of FGMRES).
     pub last_uzawa_iterations: usize,
+    /// FGMRES iterations of the last solve (0 unless unsymmetric).
+    pub last_krylov_iterations: usize,
 }
 
 /// faer's LU of the saddle matrix (symbolic part computed on first use).
@@ -373,7 +380,9 @@ impl SaddleSystem {
             lu: None,
             augmented,
             factored: false,
+            unsymmetric: false,
             last_uzawa_iterations: 0,
+            last_krylov_iterations: 0,
         })
     }
 
@@ -383,6 +392,14 @@ impl SaddleSystem {
     pub fn force_lu(&mut self) {
         self.augmented = None;
         self.factored = false;
+    }
+
+    /// Marks K as unsymmetric: solves on the Cholesky route then run
+    /// FGMRES on the saddle matrix, preconditioned by the Cholesky + Uzawa
+    /// solve of K_α (whose factor reads K's lower triangle, a symmetric
+    /// approximation of K).
+    pub fn set_unsymmetric(&mut self) {
+        self.unsymmetric = true;
     }
 
     /// True while the Cholesky route is in use (false after a fall-back to LU).
@@ -481,6 +498,11 @@ impl SaddleSystem {
     /// entries are the *scaled* constraint rows; see [`SaddleSystem::scale`]).
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
         assert!(self.factored, "factor before solving");
+        if self.unsymmetric && self.augmented.is_some() {
+            self.fgmres(rhs);
+            return;
+        }
+        self.last_krylov_iterations = 0;
         if let Some(a) = self.augmented.as_mut() {
             self.last_uzawa_iterations = a.solve(&self.b_rows, self.scale, rhs);
             return;
@@ -493,6 +515,130 @@ impl SaddleSystem {
         let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
         faer::sparse::linalg::lu::LuRef::new_unchecked(&parts.symbolic, &parts.numeric)
             .solve_in_place_with_conj(Conj::No, mat, Par::Seq, MemStack::new(&mut parts.solve_buf));
+    }
+}
+
+impl SaddleSystem {
+    /// y = S x with the saddle matrix S = [K, sBᵀ; sB, 0] (CSC).
+    fn saddle_product(&self, x: &[f64], y: &mut [f64]) {
+        let (cp, ri, v) = (
+            self.matrix.symbolic().col_ptr(),
+            self.matrix.symbolic().row_idx(),
+            self.matrix.val(),
+        );
+        y.iter_mut().for_each(|e| *e = 0.0);
+        for (j, &xj) in x.iter().enumerate() {
+            if xj != 0.0 {
+                for e in cp[j]..cp[j + 1] {
+                    y[ri[e]] += v[e] * xj;
+                }
+            }
+        }
+    }
+
+    /// Solves S z = rhs in place by restarted flexible GMRES (Saad 1993),
+    /// right-preconditioned by one Uzawa step on K_α = K + αBᵀB with the
+    /// Cholesky factor of its lower triangle (a symmetric approximation of
+    /// the unsymmetric K), to 1e-13 of ‖rhs‖: restarts of 40 directions, at
+    /// most 10. (Flexible, so a preconditioner that iterates may be put in.)
+    /// ```text
+    /// z_j = M⁻¹ v_j,  w = S z_j,  Arnoldi on w;  x = Σ_j y_j z_j,  y = argmin ‖β e₁ − H̄ y‖
+    /// ```
+    fn fgmres(&mut self, rhs: &mut [f64]) {
+        const RESTART: usize = 40;
+        const RESTARTS: usize = 10;
+        let n = self.size();
+        let b = rhs.to_vec();
+        let bnorm = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let mut x = vec![0.0; n];
+        self.last_uzawa_iterations = 0;
+        self.last_krylov_iterations = 0;
+        if bnorm == 0.0 {
+            rhs.iter_mut().for_each(|v| *v = 0.0);
+            return;
+        }
+        let tol = 1e-13 * bnorm;
+        let mut r = vec![0.0; n];
+        let mut w = vec![0.0; n];
+        let mut v: Vec<Vec<f64>> = Vec::with_capacity(RESTART + 1);
+        let mut z: Vec<Vec<f64>> = Vec::with_capacity(RESTART);
+        for _ in 0..RESTARTS {
+            // r = b − S x
+            self.saddle_product(&x, &mut w);
+            for k in 0..n {
+                r[k] = b[k] - w[k];
+            }
+            let beta = r.iter().map(|e| e * e).sum::<f64>().sqrt();
+            if beta <= tol {
+                break;
+            }
+            v.clear();
+            z.clear();
+            v.push(r.iter().map(|e| e / beta).collect());
+            let mut h = vec![[0.0f64; RESTART + 1]; RESTART];
+            let (mut cs, mut sn) = ([0.0f64; RESTART], [0.0f64; RESTART]);
+            let mut g = [0.0f64; RESTART + 1];
+            g[0] = beta;
+            let mut used = 0;
+            for j in 0..RESTART {
+                let mut zj = v[j].clone();
+                if let Some(a) = self.augmented.as_mut() {
+                    // One Uzawa step: z = K_α⁻¹ (r + αBᵀg) and its
+                    // multiplier update, a fixed linear map (measured on
+                    // the Kirsch plate at a/20: 1 step 5.0 s, 2 steps 6.3,
+                    // 4 steps 8.5, up to 50 48.8 s; Newton takes 2
+                    // iterations in each).
+                    self.last_uzawa_iterations +=
+                        a.solve_at_most(&self.b_rows, self.scale, &mut zj, 1);
+                }
+                self.saddle_product(&zj, &mut w);
+                z.push(zj);
+                for (i, vi) in v.iter().enumerate() {
+                    let hij: f64 = w.iter().zip(vi).map(|(a, b)| a * b).sum();
+                    h[j][i] = hij;
+                    for (wk, vk) in w.iter_mut().zip(vi) {
+                        *wk -= hij * vk;
+                    }
+                }
+                let hn = w.iter().map(|e| e * e).sum::<f64>().sqrt();
+                h[j][j + 1] = hn;
+                // Apply the earlier rotations, then a new one for (j, j+1).
+                for i in 0..j {
+                    let (a, c) = (h[j][i], h[j][i + 1]);
+                    h[j][i] = cs[i] * a + sn[i] * c;
+                    h[j][i + 1] = -sn[i] * a + cs[i] * c;
+                }
+                let (a, c) = (h[j][j], h[j][j + 1]);
+                let d = a.hypot(c);
+                cs[j] = if d == 0.0 { 1.0 } else { a / d };
+                sn[j] = if d == 0.0 { 0.0 } else { c / d };
+                h[j][j] = d;
+                h[j][j + 1] = 0.0;
+                g[j + 1] = -sn[j] * g[j];
+                g[j] *= cs[j];
+                used = j + 1;
+                self.last_krylov_iterations += 1;
+                if g[j + 1].abs() <= tol || hn == 0.0 {
+                    break;
+                }
+                v.push(w.iter().map(|e| e / hn).collect());
+            }
+            // Back substitution H y = g, x += Σ y_j z_j.
+            let mut y = [0.0f64; RESTART];
+            for i in (0..used).rev() {
+                let mut s = g[i];
+                for k in i + 1..used {
+                    s -= h[k][i] * y[k];
+                }
+                y[i] = s / h[i][i];
+            }
+            for (yj, zj) in y.iter().zip(&z).take(used) {
+                for (xk, zk) in x.iter_mut().zip(zj) {
+                    *xk += yj * zk;
+                }
+            }
+        }
+        rhs.copy_from_slice(&x);
     }
 }
 
@@ -592,6 +738,18 @@ impl Augmented {
     /// |K_ii| gives a few iterations. Stops when the saddle residual falls
     /// below 1e-14 of the right-hand side or stops falling (after three).
     fn solve(&mut self, b_rows: &[Vec<(usize, f64)>], s: f64, rhs: &mut [f64]) -> usize {
+        self.solve_at_most(b_rows, s, rhs, 50)
+    }
+
+    /// [`Augmented::solve`] with at most `max_iterations` Uzawa iterations
+    /// (a few suffice for a preconditioner).
+    fn solve_at_most(
+        &mut self,
+        b_rows: &[Vec<(usize, f64)>],
+        s: f64,
+        rhs: &mut [f64],
+        max_iterations: usize,
+    ) -> usize {
         let n = self.x.len();
         let alpha = self.alpha;
         let (r, gs) = rhs.split_at_mut(n);
@@ -608,7 +766,7 @@ impl Augmented {
         let Some(chol) = self.chol.as_mut() else {
             return 0;
         };
-        for k in 0..50 {
+        for k in 0..max_iterations {
             iterations = k + 1;
             // work = r + αBᵀg − Bᵀλ − K_α x
             {
@@ -817,9 +975,9 @@ impl<S: QuasiStaticSystem> Newton<S> {
         let mut system = SaddleSystem::new(&tangent, b_rows).map_err(NewtonError::Factor)?;
         if model.transpose().correction.is_some() {
             // The corrected test gradients make K unsymmetric (Petrov–
-            // Galerkin): the Cholesky route of K + αBᵀB would solve the
-            // wrong system.
-            system.force_lu();
+            // Galerkin): the Cholesky route of K + αBᵀB becomes the
+            // preconditioner of FGMRES (LU if the factor fails, as ever).
+            system.set_unsymmetric();
         }
         let stats = NewtonStats {
             symbolic_factorisations: 1,
