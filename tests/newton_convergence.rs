@@ -415,3 +415,50 @@ fn cholesky_uzawa_and_lu_give_the_same_newton_solution() {
     eprintln!("‖u_Cholesky − u_LU‖ / ‖u‖ = {:.2e}", diff / norm);
     assert!(diff < 1e-8 * norm, "{:.3e}", diff / norm);
 }
+
+/// The corrected (unsymmetric) tangent's FGMRES solve against LU on the
+/// notched plate (the linear-hardening steel, h = 1 mm, the 20 µm pull in
+/// one load step): the same displacements and the same Newton iterations
+/// on both routes (measured 4 each, the displacements 5e-14 of |u| apart),
+/// so the preconditioned Krylov solve is as exact as the direct one for
+/// Newton's purposes.
+#[test]
+fn corrected_tangent_fgmres_matches_lu() {
+    let run = |lu: bool| {
+        let model = notched_plate_with(1.0e-3, 2.0e-5, "correction = \"variational\"");
+        let n = model.n();
+        let params = NewtonParams {
+            load_steps: 1,
+            ..Default::default()
+        };
+        let mut s = Newton::new(model, vec![[0.0; 2]; n], params).expect("set-up");
+        if lu {
+            s.force_lu();
+        }
+        let iterations: Vec<usize> = s
+            .solve()
+            .expect("converges")
+            .steps
+            .iter()
+            .map(|r| r.iterations)
+            .collect();
+        (s.u.clone(), iterations)
+    };
+    let (ug, ig) = run(false);
+    let (ul, il) = run(true);
+    let umax = ul.iter().map(|x| x[0].hypot(x[1])).fold(0.0, f64::max);
+    let diff = ug
+        .iter()
+        .zip(&ul)
+        .map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1]))
+        .fold(0.0, f64::max);
+    eprintln!(
+        "FGMRES {ig:?} / LU {il:?} iterations; max |u_FGMRES − u_LU| / max |u| = {:.3e}",
+        diff / umax
+    );
+    assert_eq!(ig, il, "iterations FGMRES {ig:?}, LU {il:?}");
+    assert!(ig.iter().all(|&k| k <= 6), "{ig:?}");
+    // Both stop at Newton's tolerance (1e-8 of the force scale) from the
+    // same iterates up to the linear solves' round-off: 1e-8 of |u|.
+    assert!(diff < 1e-8 * umax, "{:.3e}", diff / umax);
+}
