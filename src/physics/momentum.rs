@@ -147,6 +147,28 @@ impl Transpose {
         }
     }
 
+    /// [`Transpose::drop_correction`] for every particle with an entry
+    /// whose value or gradient in the rule's table differs from `other`
+    /// (entry e, N, ∇N): the entries before a crack's row rebuild, or a
+    /// checkpoint's table against the scene's as built.
+    pub fn drop_correction_where_changed(
+        &mut self,
+        rule: &IntegrationRule,
+        other: impl Iterator<Item = (usize, f64, [f64; 2])>,
+    ) {
+        if self.correction.is_none() {
+            return;
+        }
+        let t = &rule.shapes;
+        let mut changed: Vec<u32> = other
+            .filter(|&(e, n, d)| t.n[e] != n || t.grad[e] != d)
+            .map(|(e, _, _)| t.index[e])
+            .collect();
+        changed.sort_unstable();
+        changed.dedup();
+        self.drop_correction(rule, &changed);
+    }
+
     /// The row-sum lumped L2 projection of a point field onto particle J,
     /// s̄_J = Σ_g ω_g s_g / Σ_g ω_g with ω_g = w_g max(N_J(X_g), 0) over
     /// the points in J's support, for K components at once (`value(g)`);

@@ -1088,19 +1088,13 @@ impl Explicit {
         let m = &mut self.model;
         m.cracks = model.cracks;
         if let Some(v) = model.shapes {
-            if m.transpose.correction.is_some() {
-                // The particles a crack's rebuild changed lost their
-                // correction in the run: those with an entry that differs
-                // from the scene's table as built.
-                let t = &m.rule.shapes;
-                let mut changed: Vec<u32> = (0..t.n.len())
-                    .filter(|&e| t.n[e] != v.rule_n[e] || t.grad[e] != v.rule_grad[e])
-                    .map(|e| t.index[e])
-                    .collect();
-                changed.sort_unstable();
-                changed.dedup();
-                m.transpose.drop_correction(&m.rule, &changed);
-            }
+            // The particles a crack's rebuild changed lost their correction
+            // in the run: those with an entry that differs from the
+            // scene's table as built.
+            m.transpose.drop_correction_where_changed(
+                &m.rule,
+                (0..v.rule_n.len()).map(|e| (e, v.rule_n[e], v.rule_grad[e])),
+            );
             m.rule.shapes.n = v.rule_n;
             m.rule.shapes.grad = v.rule_grad;
             m.nodal.n = v.nodal_n;

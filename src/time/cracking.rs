@@ -877,17 +877,8 @@ impl Growth<'_> {
                 raised += 1;
             }
         }
-        if !before.is_empty() {
-            let t = &m.rule.shapes;
-            let mut changed: Vec<u32> = before
-                .iter()
-                .filter(|&&(e, n, d)| t.n[e] != n || t.grad[e] != d)
-                .map(|&(e, _, _)| t.index[e])
-                .collect();
-            changed.sort_unstable();
-            changed.dedup();
-            m.transpose.drop_correction(&m.rule, &changed);
-        }
+        m.transpose
+            .drop_correction_where_changed(&m.rule, before.into_iter());
         m.transpose.refresh(&m.rule, rows);
         rows.clear();
         particles_near(m, obstacle, reach, |i| rows.push(i));
